@@ -24,8 +24,15 @@ import numpy as np
 import torch
 from torch import nn
 
+from uav_track.agents.backprop import (
+    CriticFns,
+    FusedAdam,
+    PolicyFns,
+    mse_grad,
+    neg_mean_grad,
+)
 from uav_track.agents.buffer import Batch, ReplayBuffer
-from uav_track.agents.compensation import Compensation, gradient_step, make_adam
+from uav_track.agents.compensation import Compensation, make_adam
 from uav_track.agents.config import AgentConfig
 from uav_track.agents.networks import Actor, Critic, ObsScaler
 from uav_track.agents.noise import make_noise
@@ -88,6 +95,14 @@ class ActorCriticAgent:
                                   + list(self.actor_target.parameters()))
         self.actor_opt = make_adam(self.actor_params, c.actor_lr)
         self.critic_opt = make_adam(self.critic_params, c.critic_lr)
+        # Functional views of the same parameters, for the hand-written backward passes.
+        self._actor_f, self._critic_f = PolicyFns(self.actor), CriticFns(self.critic)
+        # The TD target's nets: the targets, or the online nets for QAC (it has none).
+        self._actor_next = PolicyFns(self.actor if self.actor_target is None
+                                     else self.actor_target)
+        self._critic_next = CriticFns(self.critic if self.critic_target is None
+                                      else self.critic_target)
+        self._actor_adam, self._critic_adam = FusedAdam(self.actor_opt), FusedAdam(self.critic_opt)
         self.comp: Compensation | None = None
         if c.compensated:
             self.comp = Compensation(self.obs_dim, self.act_dim, c, scaler, self.torch_gen,
@@ -98,6 +113,7 @@ class ActorCriticAgent:
         self.steps = 0  # env steps observed: drives beta_t, the noise decay, update timing
         self.updates = 0
         self.last_losses: dict[str, float] = {}
+        self.num_envs: int | None = None  # set_num_envs: parallel envs the noise serves
 
     # -- subclass hooks -------------------------------------------------------------------
     def _buffer_capacity(self) -> int:
@@ -109,15 +125,13 @@ class ActorCriticAgent:
     def _next_action(self, next_obs: torch.Tensor, beta: float) -> torch.Tensor:
         """a' = clip(A'(s') + beta C'(s'), -1, 1) for the TD target (Eq. 11 / Eq. 16); the
         online A and C stand in for the targets when the agent has none (QAC)."""
-        actor = self.actor_target if self.actor_target is not None else self.actor
-        act = actor(next_obs)
+        act = self._actor_next(next_obs)
         if self.comp is not None:
-            act = self.comp.mix(act, self.comp.next_compensation, next_obs, beta)
+            act = self.comp.mix(act, self.comp.cnet_next, next_obs, beta)
         return act.clamp(-1.0, 1.0)
 
     def _next_q(self, next_obs: torch.Tensor, next_act: torch.Tensor) -> torch.Tensor:
-        critic = self.critic_target if self.critic_target is not None else self.critic
-        return critic(next_obs, next_act)
+        return self._critic_next.forward(next_obs, next_act)[0]
 
     def _after_update(self) -> None:
         """Target-network updates (Eq. 14, 19); nothing for QAC."""
@@ -128,9 +142,18 @@ class ActorCriticAgent:
         """Current compensation weight beta_t (0 for uncompensated agents)."""
         return self.comp.weight(self.steps) if self.comp is not None else 0.0
 
-    def episode_start(self) -> None:
-        """Algorithm 1: "Initialize a noise function" at the start of every episode."""
-        self.noise.reset()
+    def episode_start(self, envs: np.ndarray | None = None) -> None:
+        """Algorithm 1: "Initialize a noise function" at the start of every episode; with
+        parallel envs, ``envs`` lists the ones that started a new episode (None: all)."""
+        self.noise.reset(envs)
+
+    def set_num_envs(self, n: int | None) -> None:
+        """Explore in ``n`` parallel envs: ``act`` then draws one noise row per env.
+        ``None`` (the default) is one env and one (act_dim,) action."""
+        if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+            raise ValueError(f"num_envs must be a positive int or None, got {n!r}")
+        self.num_envs = n
+        self.noise.resize(n)
 
     def _checked(self, x: Any, dim: int, what: str) -> np.ndarray:
         """``x`` as float32 of trailing size ``dim``, or a ValueError (never NaN into a net)."""
@@ -148,10 +171,16 @@ class ActorCriticAgent:
     @torch.inference_mode()
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
         """Normalised action mix(A(s), beta_t C(s)) (+ noise if exploring), clipped to [-1, 1]."""
-        obs_t = torch.as_tensor(self._checked(obs, self.obs_dim, "observation"))
-        action = self.actor(obs_t)
+        obs = self._checked(obs, self.obs_dim, "observation")
+        if explore and obs.shape[:-1] != self.noise.shape[:-1]:
+            raise ValueError(
+                f"exploring on observations of shape {obs.shape} needs set_num_envs("
+                f"{obs.shape[0] if obs.ndim == 2 else None}) first (the noise draws "
+                f"{self.noise.shape})")
+        obs_t = torch.from_numpy(obs)
+        action = self._actor_f(obs_t)
         if self.comp is not None:
-            action = self.comp.mix(action, self.comp.cnet, obs_t, self.beta)
+            action = self.comp.mix(action, self.comp.cnet_f, obs_t, self.beta)
         action = action.numpy().astype(np.float64)
         if explore:
             action = action + self.noise()
@@ -175,19 +204,51 @@ class ActorCriticAgent:
             raise ValueError(f"reward must be a finite number, got {reward!r}")
         self.buffer.add(obs, action, reward * self.config.reward_scale, next_obs, terminated,
                         truncated)
-        self.steps += 1
+        return self._advance(1)
+
+    def observe_batch(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
+                      next_obs: np.ndarray, terminated: np.ndarray,
+                      truncated: np.ndarray) -> dict[str, float] | None:
+        """:meth:`observe` for one step of n parallel envs (leading axis n, env order).
+
+        The update schedule counts env steps, so n envs at ``train_freq`` f run n / f update
+        rounds per call: the update ratio is the same as with one env.
+        """
+        obs = self._checked(obs, self.obs_dim, "obs")
+        n = obs.shape[0] if obs.ndim == 2 else 0
+        next_obs = self._checked(next_obs, self.obs_dim, "next_obs")
+        actions = self._checked(actions, self.act_dim, "actions")
+        try:
+            rewards = np.asarray(rewards, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"rewards must be numeric, got {rewards!r}") from e
+        if not np.all(np.isfinite(rewards)):
+            raise ValueError(f"rewards contain non-finite values: {rewards.tolist()}")
+        flags = [np.asarray(x) for x in (terminated, truncated)]
+        if (obs.ndim != 2 or next_obs.shape != obs.shape or actions.shape != (n, self.act_dim)
+                or any(f.shape != (n,) for f in flags) or np.shape(rewards) != (n,)):
+            raise ValueError(
+                f"observe_batch needs (n, dim) obs/next_obs/actions and (n,) rewards and flags; "
+                f"got obs {obs.shape}, actions {actions.shape}, next_obs {next_obs.shape}, "
+                f"rewards {np.shape(rewards)}, flags {[f.shape for f in flags]}")
+        self.buffer.add_batch(obs, actions, rewards * self.config.reward_scale,
+                              next_obs, *flags)
+        return self._advance(n)
+
+    def _advance(self, n: int) -> dict[str, float] | None:
+        """Count ``n`` new env steps, anneal the noise, run the update rounds now due (one per
+        multiple of train_freq reached, from learning_starts on)."""
         c = self.config
+        first = max(self.steps + 1, c.learning_starts)
+        self.steps += n
         frac = min(1.0, self.steps / c.noise_decay_steps)
         self.noise.sigma = c.noise_sigma + (c.noise_sigma_end - c.noise_sigma) * frac
-        if self.steps < c.learning_starts or self.steps % c.train_freq != 0:
+        rounds = max(0, self.steps // c.train_freq - (first - 1) // c.train_freq)
+        if rounds == 0:
             return None
-        for _ in range(c.gradient_steps):
+        for _ in range(rounds * c.gradient_steps):
             self.update()
         return self.last_losses
-
-    def _step(self, opt: torch.optim.Optimizer, params: list[torch.Tensor],
-              loss: torch.Tensor) -> None:
-        gradient_step(opt, params, loss, self.config.grad_clip)
 
     @torch.no_grad()
     def td_target(self, batch: Batch, beta: float) -> torch.Tensor:
@@ -197,39 +258,49 @@ class ActorCriticAgent:
         return batch.rew + self.config.gamma * (1.0 - batch.terminated) * self._next_q(
             batch.next_obs, next_act)
 
+    @torch.no_grad()  # gradients are computed by hand (backprop.py), bit-identical to autograd
     def update(self) -> dict[str, float]:
         """One update of critic (Eq. 12/17), actor (Eq. 13/18), C-Net and target nets."""
         batch = self._batch()
         beta = self.beta
         y = self.td_target(batch, beta)
-        critic_loss = nn.functional.mse_loss(self.critic(batch.obs, batch.act), y)
-        self._step(self.critic_opt, self.critic_params, critic_loss)
+        q, tape = self._critic_f.forward(batch.obs, batch.act)
+        critic_loss = nn.functional.mse_loss(q, y)
+        grads, _ = self._critic_f.backward(tape, mse_grad(q, y), weights=True,
+                                           action_grad=False)
+        self._critic_adam.step(self.critic_params, grads, self.config.grad_clip)
 
-        losses = {"critic_loss": float(critic_loss.detach())}
+        losses = {"critic_loss": float(critic_loss)}
         actor_on = self.updates >= self.config.actor_starts
         if actor_on:
             losses.update(self._actor_update(batch, beta))
         # beta only decays, so once it is 0 the C-Net can no longer matter: stop paying for it.
         if self.comp is not None and beta > 0.0 and (
                 actor_on or self.config.cnet_objective == "target_difference"):
-            losses["cnet_loss"] = self.comp.update(batch, beta, self.actor, self.critic)
+            losses["cnet_loss"] = self.comp.update(batch, beta, self._actor_f, self._critic_f)
         self._after_update()
         self.updates += 1
         self.last_losses = losses
         return losses
 
     def _actor_update(self, batch: Batch, beta: float) -> dict[str, float]:
-        pi = self.actor(batch.obs)
-        if self.comp is not None and self.config.actor_through_comp:
+        tape = self._actor_f.forward(batch.obs)
+        pi = tape[-1]
+        through_comp = self.comp is not None and self.config.actor_through_comp
+        if through_comp:
             # The critic judges the hybrid action the env sees; C is the fixed part of it.
-            with torch.no_grad():
-                c = self.comp.cnet(batch.obs)
+            c = self.comp.cnet_f(batch.obs)
             pi = self.comp.mix(pi, lambda _: c, batch.obs, beta)
-        # Eq. 13: only theta^A moves (backward(inputs=...) leaves no grads on theta^Q).
-        actor_loss = -self.critic(batch.obs, pi).mean()
-        self._step(self.actor_opt, self.actor_params, actor_loss)
-
-        return {"actor_loss": float(actor_loss.detach())}
+        # Eq. 13: only theta^A moves; the critic passes d Q / d a back and keeps its weights.
+        q, q_tape = self._critic_f.forward(batch.obs, pi)
+        actor_loss = -q.mean()
+        _, grad = self._critic_f.backward(q_tape, neg_mean_grad(q), weights=False,
+                                          action_grad=True)
+        if through_comp:
+            grad = self.comp.grad_to_actor(grad, beta)
+        self._actor_adam.step(self.actor_params, self._actor_f.backward(tape, grad),
+                              self.config.grad_clip)
+        return {"actor_loss": float(actor_loss)}
 
     # -- checkpoints ----------------------------------------------------------------------
     def state_dict(self, include_buffer: bool = True) -> dict[str, Any]:
@@ -246,7 +317,7 @@ class ActorCriticAgent:
             "noise": self.noise.state_dict(),
             "rng": copy.deepcopy(self.rng.bit_generator.state),
             "torch_gen": self.torch_gen.get_state(),
-            "steps": self.steps, "updates": self.updates,
+            "steps": self.steps, "updates": self.updates, "num_envs": self.num_envs,
         }
         if self.uses_target_networks:
             state["actor_target"] = self.actor_target.state_dict()
@@ -273,11 +344,14 @@ class ActorCriticAgent:
         self.critic.load_state_dict(state["critic"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
+        self._actor_adam.reset()
+        self._critic_adam.reset()
         if self.uses_target_networks:
             self.actor_target.load_state_dict(state["actor_target"])
             self.critic_target.load_state_dict(state["critic_target"])
         if self.comp is not None:
             self.comp.load_state_dict(state["comp"])
+        self.set_num_envs(state.get("num_envs"))  # the noise's shape, before its state
         self.noise.load_state_dict(state["noise"])
         self.rng.bit_generator.state = copy.deepcopy(state["rng"])
         self.torch_gen.set_state(state["torch_gen"])

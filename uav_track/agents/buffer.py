@@ -59,6 +59,21 @@ class ReplayBuffer:
         self.ptr = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
+    def add_batch(self, obs: np.ndarray, act: np.ndarray, rew: np.ndarray,
+                  next_obs: np.ndarray, terminated: np.ndarray, truncated: np.ndarray) -> None:
+        """Store n transitions (leading axis) in env order, as n calls of :meth:`add` would."""
+        n = len(obs)
+        idx = (self.ptr + np.arange(n)) % self.capacity
+        if n > self.capacity:  # only the newest ``capacity`` survive, as with n adds
+            idx, keep = idx[-self.capacity:], slice(n - self.capacity, n)
+        else:
+            keep = slice(None)
+        for f, value in zip(_FIELDS, (obs, act, rew, next_obs, terminated, truncated),
+                            strict=True):
+            getattr(self, f)[idx] = np.asarray(value, np.float32)[keep]
+        self.ptr = (self.ptr + n) % self.capacity
+        self.size = min(self.size + n, self.capacity)
+
     def _batch(self, idx: np.ndarray) -> Batch:
         # Fancy indexing copies, so from_numpy wraps fresh arrays without another copy.
         return Batch(*(torch.from_numpy(getattr(self, f)[idx]) for f in _FIELDS))

@@ -28,9 +28,10 @@ from typing import Any
 import torch
 from torch import nn
 
+from uav_track.agents.backprop import CriticFns, FusedAdam, PolicyFns, mse_grad, neg_mean_grad
 from uav_track.agents.buffer import Batch
 from uav_track.agents.config import AgentConfig
-from uav_track.agents.networks import CNet, Critic, ObsScaler
+from uav_track.agents.networks import CNet, ObsScaler
 from uav_track.observations import position_error, velocity_error
 
 
@@ -61,16 +62,6 @@ def make_adam(params: list[torch.Tensor], lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
-def gradient_step(opt: torch.optim.Optimizer, params: list[torch.Tensor], loss: torch.Tensor,
-                  grad_clip: float) -> None:
-    """Zero, backprop into ``params`` only, optionally clip the global norm, step."""
-    opt.zero_grad(set_to_none=True)
-    loss.backward(inputs=params)
-    if grad_clip > 0:
-        nn.utils.clip_grad_norm_(params, grad_clip)
-    opt.step()
-
-
 class Compensation:
     """C-Net (+ optional TC-Net), its optimiser and the beta schedule."""
 
@@ -85,6 +76,10 @@ class Compensation:
             self.cnet_target = copy.deepcopy(self.cnet).requires_grad_(False)
             self.target_params = list(self.cnet_target.parameters())
         self.optimizer = make_adam(self.params, config.cnet_lr)
+        self._adam = FusedAdam(self.optimizer)
+        self.cnet_f = PolicyFns(self.cnet)
+        # C'(s') for the TD target (Eq. 16); the online C-Net when there is no TC-Net.
+        self.cnet_next = PolicyFns(self.cnet if self.cnet_target is None else self.cnet_target)
 
     def weight(self, step: int) -> float:
         return compensation_weight(self.config, step)
@@ -111,23 +106,30 @@ class Compensation:
             target = target + cfg.cnet_vel_gain * e_v
         return target.clamp(-1.0, 1.0)
 
-    def next_compensation(self, next_obs: torch.Tensor) -> torch.Tensor:
-        """C'(s') for the TD target (Eq. 16); the online C-Net when there is no TC-Net."""
-        net = self.cnet_target if self.cnet_target is not None else self.cnet
-        return net(next_obs)
+    def grad_to_actor(self, grad: torch.Tensor, beta: float) -> torch.Tensor:
+        """d loss / d A from d loss / d mix(A, C) (the backward of :meth:`mix` in A)."""
+        if beta == 0.0 or self.config.comp_mix != "convex":
+            return grad
+        return grad * (1.0 - beta)
 
-    def update(self, batch: Batch, beta: float, actor: nn.Module, critic: Critic) -> float:
+    def update(self, batch: Batch, beta: float, actor: PolicyFns, critic: CriticFns) -> float:
         """One gradient step on omega^C (Eq. 18-19 or Section 3.1); returns the loss."""
         if self.config.cnet_objective == "target_difference":
             # Input is the state after the action (s'), output the target difference.
-            loss = nn.functional.mse_loss(self.cnet(batch.next_obs),
-                                          self.target_difference(batch.next_obs))
+            tape = self.cnet_f.forward(batch.next_obs)
+            target = self.target_difference(batch.next_obs)
+            loss = nn.functional.mse_loss(tape[-1], target)
+            grad = mse_grad(tape[-1], target)
         else:
-            with torch.no_grad():
-                a_rl = actor(batch.obs)
-            loss = -critic(batch.obs, self.mix(a_rl, self.cnet, batch.obs, beta)).mean()
-        gradient_step(self.optimizer, self.params, loss, self.config.grad_clip)
-        return float(loss.detach())
+            a_rl = actor(batch.obs)
+            tape = self.cnet_f.forward(batch.obs)
+            q, q_tape = critic.forward(batch.obs, self.mix(a_rl, lambda _: tape[-1], batch.obs,
+                                                           beta))
+            loss = -q.mean()
+            _, grad = critic.backward(q_tape, neg_mean_grad(q), weights=False, action_grad=True)
+            grad = grad * beta  # d mix / d C is beta for both mixes
+        self._adam.step(self.params, self.cnet_f.backward(tape, grad), self.config.grad_clip)
+        return float(loss)
 
     def update_target(self, tau: float) -> None:
         """TC-Net update: Eq. 14's soft rule, or Eq. 19 read literally ("copy", see docs)."""
@@ -146,5 +148,6 @@ class Compensation:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.cnet.load_state_dict(state["cnet"])
         self.optimizer.load_state_dict(state["optimizer"])
+        self._adam.reset()
         if self.cnet_target is not None:
             self.cnet_target.load_state_dict(state["cnet_target"])

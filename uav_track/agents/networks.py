@@ -41,6 +41,15 @@ class ObsScaler(nn.Module):
             scale = np.where(finite, 0.5 * (high - low), 1.0)
         self.register_buffer("offset", torch.as_tensor(offset, dtype=torch.float32))
         self.register_buffer("scale", torch.as_tensor(scale, dtype=torch.float32))
+        self._refresh()
+
+    def _refresh(self) -> None:
+        # The hand-written passes skip an identity map (exactly x) to save two ops a layer.
+        self.identity = bool(torch.all(self.offset == 0) and torch.all(self.scale == 1))
+
+    def _load_from_state_dict(self, *args, **kwargs) -> None:
+        super()._load_from_state_dict(*args, **kwargs)
+        self._refresh()
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return (obs - self.offset) / self.scale

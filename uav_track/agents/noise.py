@@ -4,6 +4,8 @@
 step as x <- x + theta (mu - x) + sigma N(0, 1); ``GaussianNoise`` is i.i.d. N(0, sigma^2).
 Both expose ``sigma`` (the trainer anneals it), ``reset()`` at episode start, and
 ``state_dict()``/``load_state_dict()`` that cover the process state and the generator.
+``resize(n)`` makes a draw an (n, dim) array, one independent row per parallel env;
+``reset(rows)`` then restarts only the envs whose episodes ended.
 """
 
 from __future__ import annotations
@@ -19,12 +21,18 @@ class GaussianNoise:
 
     def __init__(self, dim: int, sigma: float, rng: np.random.Generator) -> None:
         self.dim, self.sigma, self.rng = dim, float(sigma), rng
+        self.shape: tuple[int, ...] = (dim,)
 
-    def reset(self) -> None:
+    def resize(self, n: int | None) -> None:
+        """Draw (n, dim) arrays for n parallel envs; ``None`` back to one (dim,) draw."""
+        self.shape = (self.dim,) if n is None else (int(n), self.dim)
+        self.reset()
+
+    def reset(self, rows: np.ndarray | None = None) -> None:
         pass
 
     def __call__(self) -> np.ndarray:
-        return self.sigma * self.rng.standard_normal(self.dim)
+        return self.sigma * self.rng.standard_normal(self.shape)
 
     def state_dict(self) -> dict[str, Any]:
         return {"sigma": self.sigma, "rng": copy.deepcopy(self.rng.bit_generator.state)}
@@ -43,12 +51,15 @@ class OUNoise(GaussianNoise):
         self.theta, self.mu = float(theta), float(mu)
         self.x = np.full(dim, self.mu)
 
-    def reset(self) -> None:
-        self.x = np.full(self.dim, self.mu)
+    def reset(self, rows: np.ndarray | None = None) -> None:
+        if rows is None or len(self.shape) == 1:
+            self.x = np.full(self.shape, self.mu)
+        else:
+            self.x[rows] = self.mu
 
     def __call__(self) -> np.ndarray:
         self.x = self.x + self.theta * (self.mu - self.x) + self.sigma * self.rng.standard_normal(
-            self.dim
+            self.shape
         )
         return self.x.copy()
 
@@ -57,14 +68,18 @@ class OUNoise(GaussianNoise):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
-        self.x = np.array(state["x"], dtype=np.float64)
+        x = np.array(state["x"], dtype=np.float64)
+        if x.shape != self.shape:
+            raise ValueError(f"noise state has shape {x.shape}, this agent draws {self.shape}: "
+                             "call set_num_envs with the run's num_envs before loading")
+        self.x = x
 
 
 class ZeroNoise(GaussianNoise):
     """No exploration noise (keeps the same interface)."""
 
     def __call__(self) -> np.ndarray:
-        return np.zeros(self.dim)
+        return np.zeros(self.shape)
 
 
 def make_noise(kind: str, dim: int, sigma: float, theta: float,

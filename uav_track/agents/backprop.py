@@ -1,0 +1,185 @@
+"""Hand-written forward and backward passes of the agents' networks, bit-identical to autograd.
+
+Why: at these sizes (batch 256, layers of 64-128 units) an update's matrix products take well
+under a millisecond, and autograd's graph building, its engine and ``Optimizer.step``'s
+bookkeeping cost more than the arithmetic. Here every backward step calls the same ATen
+kernel autograd calls for it (``AddmmBackward0``: ``grad.mm(W)``, ``grad.t().mm(x)``,
+``grad.sum(0)``; ``ReluBackward0``: ``threshold_backward``; ``TanhBackward0``:
+``tanh_backward``; ``MseLossBackward0``: ``mse_loss_backward``) on tensors of the same shapes
+and strides, so gradients, and with them every seeded result, are the same bits as
+``loss.backward()`` gives. tests/test_backprop.py checks this against autograd for every
+agent and option.
+
+A network is seen as a list of ``nn.Linear`` layers with ReLU between them and an output
+activation ("tanh", "relu" or "none"). ``forward`` returns every layer's output (the tape);
+``backward`` walks it back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+_aten = torch.ops.aten
+
+
+def linears(module: nn.Module) -> list[nn.Linear]:
+    """The Linear layers of ``module`` in registration order."""
+    return [m for m in module.modules() if isinstance(m, nn.Linear)]
+
+
+def forward(layers: Sequence[nn.Linear], x: Tensor, out: str) -> list[Tensor]:
+    """[x, h_1, ..., h_n]: ReLU after every layer but the last, ``out`` after the last."""
+    hs = [x]
+    last = len(layers) - 1
+    for i, layer in enumerate(layers):
+        x = F.linear(x, layer.weight, layer.bias)
+        act = out if i == last else "relu"
+        if act == "relu":
+            x = torch.relu(x)
+        elif act == "tanh":
+            x = torch.tanh(x)
+        hs.append(x)
+    return hs
+
+
+def backward(layers: Sequence[nn.Linear], hs: Sequence[Tensor], grad: Tensor, out: str,
+             weights: bool = True, input_grad: bool = False
+             ) -> tuple[list[Tensor], Tensor | None]:
+    """Backpropagate ``grad`` (d loss / d hs[-1]) through ``forward``'s tape.
+
+    Returns the parameter gradients in ``module.parameters()`` order (weight, bias per
+    layer; empty when ``weights`` is False) and d loss / d hs[0] if ``input_grad``.
+    """
+    grads: list[Tensor] = [None] * (2 * len(layers))  # type: ignore[list-item]
+    g = grad
+    for i in range(len(layers) - 1, -1, -1):
+        act = out if i == len(layers) - 1 else "relu"
+        if act == "relu":
+            g = _aten.threshold_backward(g, hs[i + 1], 0)
+        elif act == "tanh":
+            g = _aten.tanh_backward(g, hs[i + 1])
+        if weights:
+            grads[2 * i] = g.t().mm(hs[i])
+            grads[2 * i + 1] = g.sum(0)
+        if i > 0 or input_grad:
+            g = g.mm(layers[i].weight)
+    return (grads if weights else []), (g if input_grad else None)
+
+
+def scale(scaler: nn.Module, obs: Tensor) -> Tensor:
+    """ObsScaler's affine map, skipped when it is the identity ((x - 0) / 1 is x exactly)."""
+    if getattr(scaler, "identity", False):
+        return obs
+    return scaler(obs)
+
+
+class CriticTape(NamedTuple):
+    state: list[Tensor]
+    action: list[Tensor]
+    joint: list[Tensor]
+
+
+class CriticFns:
+    """Functional forward/backward of :class:`~uav_track.agents.networks.Critic`."""
+
+    def __init__(self, critic: nn.Module) -> None:
+        self.critic = critic
+        self.state = linears(critic.state_branch)
+        self.action = linears(critic.action_branch)
+        self.joint = linears(critic.joint)
+        self.n_state = self.state[-1].out_features
+
+    def forward(self, obs: Tensor, act: Tensor) -> tuple[Tensor, CriticTape]:
+        hs_s = forward(self.state, scale(self.critic.scaler, obs), "relu")
+        hs_a = forward(self.action, act, "relu") if self.action else [act]
+        hs_j = forward(self.joint, torch.cat([hs_s[-1], hs_a[-1]], dim=-1), "none")
+        return hs_j[-1].squeeze(-1), CriticTape(hs_s, hs_a, hs_j)
+
+    def backward(self, tape: CriticTape, grad_q: Tensor, weights: bool,
+                 action_grad: bool) -> tuple[list[Tensor], Tensor | None]:
+        """Parameter gradients (``critic.parameters()`` order) and/or d loss / d action."""
+        g_j, g_h = backward(self.joint, tape.joint, grad_q.unsqueeze(-1), "none", weights,
+                            input_grad=True)
+        n_act = g_h.shape[-1] - self.n_state
+        g_s = g_h.narrow(-1, 0, self.n_state)
+        g_a = g_h.narrow(-1, self.n_state, n_act)
+        grads: list[Tensor] = []
+        if weights:
+            grads += backward(self.state, tape.state, g_s, "relu")[0]
+        if self.action:
+            g_ab, g_a = backward(self.action, tape.action, g_a, "relu", weights,
+                                 input_grad=action_grad)
+            grads += g_ab
+        return grads + g_j, (g_a if action_grad else None)
+
+
+class PolicyFns:
+    """Functional forward/backward of an Actor or C-Net (tanh output)."""
+
+    def __init__(self, net: nn.Module) -> None:
+        self.net = net
+        self.layers = linears(net)
+
+    def forward(self, obs: Tensor) -> list[Tensor]:
+        return forward(self.layers, scale(self.net.scaler, obs), "tanh")
+
+    def __call__(self, obs: Tensor) -> Tensor:
+        return self.forward(obs)[-1]
+
+    def backward(self, tape: list[Tensor], grad: Tensor) -> list[Tensor]:
+        return backward(self.layers, tape, grad, "tanh")[0]
+
+
+def mse_grad(pred: Tensor, target: Tensor) -> Tensor:
+    """d mean((pred - target)^2) / d pred, as MseLossBackward0 computes it."""
+    return _aten.mse_loss_backward(torch.ones((), dtype=pred.dtype), pred, target, 1)
+
+
+def neg_mean_grad(q: Tensor) -> Tensor:
+    """d (-mean(q)) / d q, as NegBackward0 then MeanBackward0 compute it."""
+    return torch.ones((), dtype=q.dtype).neg().expand(q.shape) / q.numel()
+
+
+class FusedAdam:
+    """``torch.optim.Adam(fused=True)``'s step on given gradients, without its per-call
+    bookkeeping (~0.2 ms here). The Adam object keeps the state, so checkpoints are
+    unchanged; call :meth:`reset` after ``optimizer.load_state_dict`` (it swaps the state
+    tensors)."""
+
+    def __init__(self, optimizer: torch.optim.Adam) -> None:
+        self.opt = optimizer
+        self._state: tuple[list[Tensor], list[Tensor], list[Tensor]] | None = None
+
+    def reset(self) -> None:
+        self._state = None
+
+    def step(self, params: list[Tensor], grads: list[Tensor], grad_clip: float = 0.0) -> None:
+        group = self.opt.param_groups[0]
+        if self._state is None or grad_clip > 0 or not group["fused"]:
+            # First step (Adam creates its state lazily), clipping or an unfused build: let
+            # torch do it, with the gradients placed where it reads them.
+            for p, g in zip(params, grads, strict=True):
+                p.grad = g
+            if grad_clip > 0:
+                nn.utils.clip_grad_norm_(params, grad_clip)
+            self.opt.step()
+            for p in params:
+                p.grad = None
+            if group["fused"]:
+                st = self.opt.state
+                self._state = ([st[p]["exp_avg"] for p in params],
+                               [st[p]["exp_avg_sq"] for p in params],
+                               [st[p]["step"] for p in params])
+            return
+        exp_avgs, exp_avg_sqs, steps = self._state
+        beta1, beta2 = group["betas"]
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps,
+                           amsgrad=group["amsgrad"], lr=group["lr"], beta1=beta1, beta2=beta2,
+                           weight_decay=group["weight_decay"], eps=group["eps"],
+                           maximize=group["maximize"], grad_scale=None, found_inf=None)
