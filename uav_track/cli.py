@@ -196,6 +196,13 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
         help="reward preset (default: the preset's)",
     )
     p.add_argument(
+        "--num-envs",
+        type=int,
+        default=None,
+        help="parallel point-mass envs in one numpy call (default 1; DDPG/CDDPG); updates "
+        "stay one per env step unless --set agent.train_freq=N",
+    )
+    p.add_argument(
         "--set",
         action="append",
         metavar="FIELD=VALUE",
@@ -234,6 +241,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             if args.steps < 1:
                 raise CliError(f"--steps must be >= 1, got {args.steps}")
             train_kw["total_steps"] = args.steps
+        if args.num_envs is not None:
+            train_kw["num_envs"] = args.num_envs
         # --set seed=... / run_dir=... win over the flags' defaults, as --set documents.
         seed = train_kw.setdefault("seed", args.seed)
         out = args.out or Path("runs") / f"{args.algo}-{args.plant}-seed{seed}"

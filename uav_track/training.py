@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from gymnasium.wrappers import TimeLimit
 
@@ -44,6 +45,7 @@ from uav_track.observations import OBS_MODES
 from uav_track.plants import PLANTS
 from uav_track.progress import progress_bar
 from uav_track.trajectories import TRAJECTORIES
+from uav_track.vector_env import PointMassVectorEnv
 
 CHECKPOINT_FORMAT = 1
 METRIC_FIELDS = ("episode", "reward", "steps", "ms_per_step", "total_steps", "success",
@@ -112,6 +114,23 @@ class EnvConfig:
         # helix lasts 1200 steps), giving more varied starts per env step.
         return TimeLimit(env, max_episode_steps=self.max_episode_steps)
 
+    def make_vector(self, num_envs: int) -> PointMassVectorEnv:
+        """``num_envs`` copies of :meth:`make`'s env stepped in one numpy call (point mass,
+        helix-family trajectories only)."""
+        if self.plant != "point_mass":
+            raise ValueError(f"num_envs > 1 needs plant 'point_mass' (the vectorised env); "
+                             f"train plant {self.plant!r} with num_envs=1")
+        extra = set(self.plant_kwargs) - {"noise_std"}
+        if extra:
+            raise ValueError(f"the vectorised point mass takes plant_kwargs noise_std only, got "
+                             f"{sorted(extra)}")
+        return PointMassVectorEnv(
+            num_envs, task=self.task, trajectory=self.trajectory, obs_mode=self.obs_mode,
+            reward=self.reward, dt=self.dt, a_max=self.a_max,
+            success_radius=self.success_radius, max_episode_steps=self.max_episode_steps,
+            catch_distance=tuple(self.catch_distance), init_pos_std=self.init_pos_std,
+            time_limit=self.max_episode_steps, **self.plant_kwargs)
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -144,6 +163,12 @@ class TrainConfig:
     """torch.set_num_threads for the run (small nets: 1 thread is fastest)."""
     progress: bool = True
     """Show a progress bar over env steps (on stderr; every 15 s when not a terminal)."""
+    num_envs: int = 1
+    """Parallel point-mass envs stepped in one numpy call (PointMassVectorEnv); the agent acts
+    on all of them with one forward pass. The update ratio stays gradient_steps / train_freq
+    per env step, so raise train_freq to update less often. A run ends at the first multiple
+    of num_envs at or after total_steps. DDPG/CDDPG only (QAC learns online from one
+    stream)."""
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -152,7 +177,7 @@ class TrainConfig:
         if self.eval_trajectory not in TRAJECTORIES:
             raise ValueError(f"TrainConfig.eval_trajectory={self.eval_trajectory!r}; choose one "
                              f"of {', '.join(TRAJECTORIES)}")
-        for name in ("total_steps", "torch_threads"):
+        for name in ("total_steps", "torch_threads", "num_envs"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value > 0):
                 raise ValueError(f"TrainConfig.{name} must be a positive int, got {value!r}")
@@ -163,6 +188,10 @@ class TrainConfig:
         if not (math.isfinite(self.eval_settle_time) and self.eval_settle_time >= 0):
             raise ValueError(f"TrainConfig.eval_settle_time must be >= 0 s, got "
                              f"{self.eval_settle_time!r}")
+        if self.num_envs > 1 and self.agent.algo in ("qac", "cqac"):
+            raise ValueError(f"num_envs={self.num_envs}: {self.agent.algo.upper()} is an online "
+                             "learner from one stream of transitions (no replay); train it "
+                             "with num_envs=1")
         if self.agent.obs_mode != self.env.obs_mode:
             raise ValueError(
                 f"agent.obs_mode={self.agent.obs_mode!r} but env.obs_mode="
@@ -326,7 +355,7 @@ def train(config: TrainConfig, stop_after: int | None = None) -> TrainResult:
     final checkpoint): for time-sliced jobs and the resume tests.
     """
     run_dir = Path(config.run_dir)
-    env = config.env.make()  # bad env values fail here, before any file is touched
+    env = _make_env(config)  # bad env values fail here, before any file is touched
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         # A stale checkpoint from an earlier run here must never be resumed against new CSVs.
@@ -358,7 +387,13 @@ def resume(run_dir: str | Path, stop_after: int | None = None) -> TrainResult:
     if not (run_dir / "checkpoints" / "last.pt").exists():
         return train(config, stop_after=stop_after)
     checkpoint = _load_checkpoint(run_dir)
-    return _run(config, run_dir, config.env.make(), checkpoint, stop_after=stop_after)
+    return _run(config, run_dir, _make_env(config), checkpoint, stop_after=stop_after)
+
+
+def _make_env(config: TrainConfig) -> Any:
+    if config.num_envs > 1:
+        return config.env.make_vector(config.num_envs)
+    return config.env.make()
 
 
 def train_step(agent: ActorCriticAgent, env: Any, obs: Any, config: TrainConfig) -> tuple:
@@ -374,20 +409,61 @@ def train_step(agent: ActorCriticAgent, env: Any, obs: Any, config: TrainConfig)
     return next_obs, reward, terminated, truncated, info
 
 
-def _run(config: TrainConfig, run_dir: Path, env: TimeLimit,
+def _start(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
+           checkpoint: dict[str, Any] | None) -> _LoopState:
+    """The loop's counters: fresh, or the checkpoint's (agent loaded, CSVs cut back to it)."""
+    if checkpoint is None:
+        return _LoopState(next_eval=config.eval_every or config.total_steps,
+                          next_checkpoint=config.checkpoint_every or config.total_steps)
+    agent.load_state_dict(checkpoint["agent"])
+    ls = _LoopState(**checkpoint["loop"])
+    _truncate_csv(run_dir / "metrics.csv", METRIC_FIELDS, ls.episode)
+    _truncate_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS, ls.n_evals)
+    return ls
+
+
+def _log_eval(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
+              ls: _LoopState) -> float:
+    """Append one evaluation row; returns its wall time (kept out of ms_per_step)."""
+    t0 = time.perf_counter()
+    _append_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS,
+                evaluate_on_schedule(agent, config, ls.step))
+    ls.n_evals += 1
+    return time.perf_counter() - t0
+
+
+def vector_train_step(agent: ActorCriticAgent, venv: PointMassVectorEnv, obs: np.ndarray,
+                      config: TrainConfig) -> tuple:
+    """:func:`train_step` for n parallel envs: one batched act, one env step, n stores.
+
+    The buffer gets each finished episode's true last observation (``final_obs``), not the
+    next episode's first one.
+    """
+    actions = agent.act(obs, explore=True)
+    next_obs, reward, terminated, truncated, info = venv.step(actions)
+    if config.failure_penalty:
+        reward = reward - info["out_of_bounds"] * (
+            info["distance"] / max(1.0 - config.agent.gamma, 1e-3))
+    stored_next = next_obs
+    if "final_obs" in info:
+        done = info["_final_obs"]
+        stored_next = next_obs.copy()
+        stored_next[done] = info["final_obs"][done]
+    agent.observe_batch(obs, actions, reward, stored_next, terminated, truncated)
+    return next_obs, reward, terminated, truncated, info
+
+
+def _run(config: TrainConfig, run_dir: Path, env: Any,
          checkpoint: dict[str, Any] | None, stop_after: int | None = None) -> TrainResult:
+    if config.num_envs > 1:
+        return _run_vector(config, run_dir, env, checkpoint, stop_after)
     torch.set_num_threads(config.torch_threads)
     agent = make_agent(config.agent.algo, env.observation_space, env.action_space,
                        config.agent, seed=config.seed)
-    ls = _LoopState(next_eval=config.eval_every or config.total_steps,
-                    next_checkpoint=config.checkpoint_every or config.total_steps)
+    ls = _start(config, run_dir, agent, checkpoint)
     if checkpoint is None:
         obs, _ = env.reset(seed=config.seed)
     else:
-        agent.load_state_dict(checkpoint["agent"])
-        ls = _LoopState(**checkpoint["loop"])
-        _truncate_csv(run_dir / "metrics.csv", METRIC_FIELDS, ls.episode)
-        _truncate_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS, ls.n_evals)
         if checkpoint["complete"]:
             env.close()
             return _result(run_dir, agent)
@@ -418,12 +494,8 @@ def _run(config: TrainConfig, run_dir: Path, env: TimeLimit,
         ep_dist += info["distance"]
         bar.update(1)
         if ls.step >= ls.next_eval and ls.step < config.total_steps:
-            t_eval = time.perf_counter()
-            _append_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS,
-                        evaluate_on_schedule(agent, config, ls.step))
-            ls.n_evals += 1
             ls.next_eval += config.eval_every
-            t0 += time.perf_counter() - t_eval  # ms_per_step counts training only
+            t0 += _log_eval(config, run_dir, agent, ls)  # ms_per_step counts training only
         if terminated or truncated:
             ls.episode += 1
             wall = time.perf_counter() - t0
@@ -446,11 +518,83 @@ def _run(config: TrainConfig, run_dir: Path, env: TimeLimit,
             t0 = time.perf_counter()
     bar.close()
     if ls.step >= config.total_steps:
-        _append_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS,
-                    evaluate_on_schedule(agent, config, ls.step))
-        ls.n_evals += 1
+        _log_eval(config, run_dir, agent, ls)
         save(complete=True)
     env.close()
+    return _result(run_dir, agent)
+
+
+def _run_vector(config: TrainConfig, run_dir: Path, venv: PointMassVectorEnv,
+                checkpoint: dict[str, Any] | None, stop_after: int | None) -> TrainResult:
+    """:func:`_run` for ``config.num_envs`` > 1. Checkpoints fall between vector steps (the
+    envs' episodes do not end together), so they hold the vector env's whole state."""
+    torch.set_num_threads(config.torch_threads)
+    n = config.num_envs
+    agent = make_agent(config.agent.algo, venv.single_observation_space,
+                       venv.single_action_space, config.agent, seed=config.seed)
+    agent.set_num_envs(n)
+    ls = _start(config, run_dir, agent, checkpoint)
+    ep_reward, ep_steps, ep_dist = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
+    if checkpoint is None:
+        obs, _ = venv.reset(seed=config.seed)
+    else:
+        if checkpoint["complete"]:
+            return _result(run_dir, agent)
+        venv.load_state_dict(checkpoint["venv"])
+        obs = checkpoint["obs"].copy()
+        ep_reward, ep_steps, ep_dist = (checkpoint[k].copy() for k in
+                                        ("ep_reward", "ep_steps", "ep_dist"))
+
+    def save(complete: bool) -> None:
+        _atomic_torch_save({
+            "format": CHECKPOINT_FORMAT, "config": config.to_dict(),
+            "agent": agent.state_dict(include_buffer=True), "venv": venv.state_dict(),
+            "obs": obs, "ep_reward": ep_reward, "ep_steps": ep_steps, "ep_dist": ep_dist,
+            "loop": dataclasses.asdict(ls), "complete": complete,
+        }, run_dir / "checkpoints" / "last.pt")
+
+    bar = progress_bar(config.total_steps, f"train {config.agent.algo} x{n}", "step",
+                       disable=not config.progress, initial=ls.step)
+    t_start = np.full(n, time.perf_counter())  # wall clock at each env's episode start
+    end = config.total_steps if stop_after is None else min(config.total_steps, stop_after)
+    while ls.step < end:
+        obs, reward, terminated, truncated, info = vector_train_step(agent, venv, obs, config)
+        ls.step += n
+        ep_reward += reward
+        ep_steps += 1
+        ep_dist += info["distance"]
+        bar.update(n)
+        done = np.flatnonzero(terminated | truncated)
+        now = time.perf_counter()
+        for i in done:
+            ls.episode += 1
+            success = bool(info["success"][i]) and not info["out_of_bounds"][i]
+            _append_csv(run_dir / "metrics.csv", METRIC_FIELDS, {
+                # n env steps pass per vector step: wall per env step is elapsed / (steps n).
+                "episode": ls.episode, "reward": ep_reward[i], "steps": int(ep_steps[i]),
+                "ms_per_step": 1e3 * (now - t_start[i]) / (ep_steps[i] * n),
+                "total_steps": ls.step, "success": int(success),
+                "final_distance": info["distance"][i],
+                "mean_distance": ep_dist[i] / ep_steps[i], "beta": agent.beta,
+                "noise_sigma": agent.noise.sigma,
+            })
+        if len(done):
+            bar.set_postfix(ep=ls.episode, R=f"{ep_reward[done[-1]]:.1f}",
+                            d=f"{info['distance'][done[-1]]:.2f}")
+            ep_reward[done], ep_steps[done], ep_dist[done], t_start[done] = 0.0, 0, 0.0, now
+            agent.episode_start(done)
+        if ls.step >= ls.next_eval and ls.step < config.total_steps:
+            while ls.next_eval <= ls.step:
+                ls.next_eval += config.eval_every or config.total_steps
+            t_start += _log_eval(config, run_dir, agent, ls)  # ms_per_step: training only
+        if ls.step >= ls.next_checkpoint and ls.step < config.total_steps:
+            while ls.next_checkpoint <= ls.step:
+                ls.next_checkpoint += config.checkpoint_every or config.total_steps
+            save(complete=False)
+    bar.close()
+    if ls.step >= config.total_steps:
+        _log_eval(config, run_dir, agent, ls)
+        save(complete=True)
     return _result(run_dir, agent)
 
 
@@ -463,4 +607,5 @@ def _result(run_dir: Path, agent: ActorCriticAgent) -> TrainResult:
 
 
 __all__ = ["EnvConfig", "TrainConfig", "TrainResult", "default_config",
-           "evaluate_on_schedule", "load_agent", "read_csv", "resume", "train", "train_step"]
+           "evaluate_on_schedule", "load_agent", "read_csv", "resume", "train", "train_step",
+           "vector_train_step"]

@@ -6,11 +6,15 @@ rewards, tasks, termination and truncation, with helix-family targets (the paper
 accelerating helix, random helices, fixed points) held as arrays of parameters. Episodes
 reset automatically in the same step (``AutoresetMode.SAME_STEP``): where an env ended, the
 returned observation is the new episode's first one and ``info["final_obs"]`` holds the
-last observation of the finished episode (for the replay buffer).
+last observation of the finished episode (for the replay buffer). ``time_limit`` plays the
+role of gymnasium's ``TimeLimit`` wrapper, and :meth:`~PointMassVectorEnv.state_dict` /
+:meth:`~PointMassVectorEnv.load_state_dict` save and restore the running episodes for resuming
+training.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -38,7 +42,8 @@ VECTOR_TRAJECTORIES = ("helix", "accelerating_helix", "random_helix", "fixed")
 class PointMassVectorEnv(VectorEnv):
     """``num_envs`` point-mass tracking envs in lock-step; see :class:`TrackingEnv` for the
     MDP. Arguments are TrackingEnv's (point mass only) plus ``num_envs``; ``noise_std`` is the
-    plant's process noise (m/s^2)."""
+    plant's process noise (m/s^2); ``time_limit`` (steps, or None) also truncates every episode,
+    "track" included, like ``TimeLimit(env, max_episode_steps=time_limit)``."""
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
@@ -56,9 +61,16 @@ class PointMassVectorEnv(VectorEnv):
         catch_distance: tuple[float, float] = (1.0, 4.0),
         init_pos_std: float = 0.0,
         noise_std: float = DEFAULT_NOISE_STD,
+        time_limit: int | None = None,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if time_limit is not None and (
+            isinstance(time_limit, bool)
+            or not isinstance(time_limit, (int, np.integer))
+            or time_limit < 1
+        ):
+            raise ValueError(f"time_limit must be a positive integer or None, got {time_limit!r}")
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
         if reward not in REWARDS:
@@ -103,6 +115,7 @@ class PointMassVectorEnv(VectorEnv):
         self.catch_distance = single.catch_distance
         self.init_pos_std = float(init_pos_std)
         self.noise_std = float(noise_std)
+        self.time_limit = None if time_limit is None else int(time_limit)
 
         n = num_envs
         self.p = np.zeros((n, 3))
@@ -175,6 +188,8 @@ class PointMassVectorEnv(VectorEnv):
             self.max_steps[idx] = np.maximum(horizon, 1)
         else:
             self.max_steps[idx] = np.maximum(np.minimum(self.max_episode_steps, horizon), 1)
+        if self.time_limit is not None:  # time_limit >= 1, so max_steps stays >= 1
+            self.max_steps[idx] = np.minimum(self.max_steps[idx], self.time_limit)
         tp, _, _ = self._target(idx, np.zeros(k))
         if self.task == "catch":
             lo, hi = WORKSPACE_LOW + WORKSPACE_MARGIN, WORKSPACE_HIGH - WORKSPACE_MARGIN
@@ -209,6 +224,45 @@ class PointMassVectorEnv(VectorEnv):
             )
         obs = np.clip(raw, self._obs_low, self._obs_high).astype(np.float32)
         return obs, err, ev
+
+    # ------------------------------------------------------------------ checkpointing
+    # Everything step() reads or writes besides the constructor arguments; SAME_STEP autoreset
+    # leaves no pending-reset flags to save.
+    _STATE_ARRAYS = (
+        "p", "v", "steps", "max_steps",
+        "_center", "_radius", "_omega", "_climb", "_z0", "_phase", "_z_accel", "_duration",
+    )
+
+    def state_dict(self) -> dict[str, Any]:
+        """The running episodes and RNG, as copies: a fresh env built with the same arguments
+        continues bit-identically after :meth:`load_state_dict`."""
+        state: dict[str, Any] = {"num_envs": self.num_envs}
+        state.update({k: getattr(self, k).copy() for k in self._STATE_ARRAYS})
+        state["rng"] = copy.deepcopy(self._rng.bit_generator.state)
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` output (copied, so ``state`` is not aliased)."""
+        if state.get("num_envs") != self.num_envs:
+            raise ValueError(
+                f"state is for {state.get('num_envs')} envs, this env has {self.num_envs}"
+            )
+        missing = [k for k in (*self._STATE_ARRAYS, "rng") if k not in state]
+        if missing:
+            raise ValueError(f"state is missing {', '.join(missing)}")
+        arrays = {}
+        for k in self._STATE_ARRAYS:  # check all before assigning anything
+            cur, new = getattr(self, k), np.asarray(state[k])
+            if new.shape != cur.shape:
+                raise ValueError(f"state[{k!r}] has shape {new.shape}, expected {cur.shape}")
+            arrays[k] = new.astype(cur.dtype, copy=True)
+        rng_state = copy.deepcopy(state["rng"])
+        # A bit generator of the saved kind (PCG64 from default_rng), so its state setter fits.
+        rng = np.random.Generator(getattr(np.random, rng_state["bit_generator"])())
+        rng.bit_generator.state = rng_state
+        for k, a in arrays.items():
+            setattr(self, k, a)
+        self._rng = rng
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(
