@@ -1,11 +1,13 @@
 """Training speed of our DDPG and CDDPG against Stable-Baselines3's DDPG and TD3.
 
 All four train on the same point-mass env (task "track", obs "error") with the same network
-sizes (actor 3 x 64, critic 3 x 128), batch size, learning start and one gradient update per
-env step, on one torch thread. Each is timed over ``--steps`` env steps after the updates
-have started, ``--repeats`` times; the table gives the median env steps/s and ms per env
-step. It also times the update's floor: the same matrix products alone (forward and backward
-of critic and actor at that batch size), so the loop's overhead over its own arithmetic shows.
+sizes, batch size, learning start and one gradient update per env step, on one torch thread,
+in two configurations: "64" (actor and critic 3 x 64, the sizes the paper's era used) and
+"default" (actor 3 x 64, critic 3 x 128: our agents' defaults). Each is timed over
+``--steps`` env steps after the updates have started, ``--repeats`` times; the table gives
+the median env steps/s and ms per env step. It also times the update's floor: the same
+matrix products alone (forward and backward of critic and actor at that batch size), so the
+loop's overhead over its own arithmetic shows.
 
     python scripts/bench_vs_sb3.py --out runs/bench/vs_sb3.json
 """
@@ -26,14 +28,17 @@ from bench_train import timed_training  # scripts/ is on sys.path when run as a 
 
 from uav_track.training import default_config
 
-ACTOR, CRITIC = [64, 64, 64], [128, 128, 128]
+ACTOR = [64, 64, 64]
+CONFIGS = {"64": [64, 64, 64], "default": [128, 128, 128]}  # critic widths
 
 
-def ours(algo: str, steps: int, warmup: int, batch: int) -> float:
-    return timed_training(algo, "error", steps, warmup, batch_size=batch)[0]
+def ours(algo: str, steps: int, warmup: int, batch: int, critic: list[int]) -> float:
+    return timed_training(algo, "error", steps, warmup, batch_size=batch,
+                          critic_state_hidden=tuple(critic[:2]),
+                          critic_joint_hidden=critic[2])[0]
 
 
-def sb3(algo: str, steps: int, warmup: int, batch: int) -> float:
+def sb3(algo: str, steps: int, warmup: int, batch: int, critic: list[int]) -> float:
     import stable_baselines3 as sb
 
     cfg = default_config("ddpg")
@@ -41,14 +46,15 @@ def sb3(algo: str, steps: int, warmup: int, batch: int) -> float:
     cls = {"sb3_ddpg": sb.DDPG, "sb3_td3": sb.TD3}[algo]
     model = cls("MlpPolicy", env, learning_starts=warmup, batch_size=batch, train_freq=1,
                 gradient_steps=1, seed=0, device="cpu", verbose=0,
-                policy_kwargs={"net_arch": {"pi": ACTOR, "qf": CRITIC}})
+                policy_kwargs={"net_arch": {"pi": ACTOR, "qf": critic}})
     model.learn(warmup + 1)
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     return time.perf_counter() - t0
 
 
-def floor_ms(batch: int, obs_dim: int = 12, act_dim: int = 3, reps: int = 300) -> float:
+def floor_ms(batch: int, critic: list[int], obs_dim: int = 12, act_dim: int = 3,
+             reps: int = 300) -> float:
     """One DDPG update's arithmetic alone: critic fwd+bwd, target fwd, actor fwd+bwd, as bare
     matmuls (no autograd graph, no optimiser)."""
     g = torch.Generator().manual_seed(0)
@@ -57,7 +63,7 @@ def floor_ms(batch: int, obs_dim: int = 12, act_dim: int = 3, reps: int = 300) -
         pairs = zip(sizes[:-1], sizes[1:], strict=True)
         return [torch.randn(i, o, generator=g) * 0.1 for i, o in pairs]
 
-    crit = layers([obs_dim + act_dim, *CRITIC, 1])
+    crit = layers([obs_dim + act_dim, *critic, 1])
     act = layers([obs_dim, *ACTOR, act_dim])
     x = torch.randn(batch, obs_dim + act_dim, generator=g)
     s = x[:, :obs_dim].contiguous()
@@ -69,10 +75,11 @@ def floor_ms(batch: int, obs_dim: int = 12, act_dim: int = 3, reps: int = 300) -
             hs.append(h)
         return hs
 
-    def bwd(ws, hs):
+    def bwd(ws, hs, weights=True):
         d = torch.ones(hs[-1].shape)
         for w, h in zip(reversed(ws), reversed(hs[:-1]), strict=True):
-            _ = h.T @ d  # weight gradient
+            if weights:
+                _ = h.T @ d  # weight gradient
             d = d @ w.T  # input gradient
 
     def update():
@@ -80,7 +87,7 @@ def floor_ms(batch: int, obs_dim: int = 12, act_dim: int = 3, reps: int = 300) -
         fwd(act, s)  # target actor
         bwd(crit, fwd(crit, x))  # critic loss
         hs = fwd(act, s)
-        bwd(crit, fwd(crit, x))  # actor loss through the critic
+        bwd(crit, fwd(crit, x), weights=False)  # actor loss: d Q / d a only
         bwd(act, hs)
 
     for _ in range(20):
@@ -98,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--algos", nargs="+", default=["ddpg", "cddpg", "sb3_ddpg", "sb3_td3"])
+    p.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
     torch.set_num_threads(1)
@@ -106,31 +114,37 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         print("bench_vs_sb3: needs stable-baselines3 (pip install -e '.[dev]')", file=sys.stderr)
         return 2
-    rows = []
-    for algo in args.algos:
-        fn = sb3 if algo.startswith("sb3_") else ours
-        times = [fn(algo, args.steps, args.warmup, args.batch) for _ in range(args.repeats)]
-        med = statistics.median(times)
-        rows.append({"algo": algo, "env_steps_per_s": args.steps / med,
-                     "ms_per_env_step": 1e3 * med / args.steps,
-                     "runs_s": times})
-    floor = floor_ms(args.batch)
-    base = next((r["env_steps_per_s"] for r in rows if r["algo"] == "sb3_ddpg"), None)
-    print(f"batch {args.batch}, actor {ACTOR}, critic {CRITIC}, 1 update per env step, "
-          f"median of {args.repeats} x {args.steps} steps")
-    print(f"{'agent':<10} {'env steps/s':>12} {'ms/env step':>12} {'vs SB3 DDPG':>12}")
+    rows, floors = [], {}
+    for name in args.configs:
+        critic = CONFIGS[name]
+        for algo in args.algos:
+            fn = sb3 if algo.startswith("sb3_") else ours
+            times = [fn(algo, args.steps, args.warmup, args.batch, critic)
+                     for _ in range(args.repeats)]
+            med = statistics.median(times)
+            rows.append({"config": name, "critic": critic, "algo": algo,
+                         "env_steps_per_s": args.steps / med,
+                         "ms_per_env_step": 1e3 * med / args.steps, "runs_s": times})
+        floors[name] = floor_ms(args.batch, critic)
+    print(f"batch {args.batch}, actor {ACTOR}, 1 update per env step, median of "
+          f"{args.repeats} x {args.steps} steps")
+    print(f"{'config':<8} {'agent':<10} {'env steps/s':>12} {'ms/env step':>12} "
+          f"{'vs SB3 DDPG':>12}")
     for r in rows:
+        base = next((b["env_steps_per_s"] for b in rows
+                     if b["algo"] == "sb3_ddpg" and b["config"] == r["config"]), None)
         ratio = f"{r['env_steps_per_s'] / base:.2f}x" if base else "-"
-        print(f"{r['algo']:<10} {r['env_steps_per_s']:>12.0f} {r['ms_per_env_step']:>12.3f} "
-              f"{ratio:>12}")
-    print(f"update arithmetic alone (bare matmuls): {floor:.3f} ms")
+        print(f"{r['config']:<8} {r['algo']:<10} {r['env_steps_per_s']:>12.0f} "
+              f"{r['ms_per_env_step']:>12.3f} {ratio:>12}")
+    for name, f in floors.items():
+        print(f"update arithmetic alone (bare matmuls), config {name}: {f:.3f} ms")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         meta = {"torch": torch.__version__, "numpy": np.__version__, "batch": args.batch,
                 "steps": args.steps, "repeats": args.repeats, "machine": platform.machine(),
                 "python": platform.python_version()}
         args.out.write_text(json.dumps({"meta": meta, "results": rows,
-                                        "update_floor_ms": floor}, indent=2) + "\n")
+                                        "update_floor_ms": floors}, indent=2) + "\n")
     return 0
 
 

@@ -1,10 +1,12 @@
 """Run the benchmarks and write docs/performance.md from their JSON (never typed by hand).
 
-Runs, one after another on an otherwise idle machine: bench_env.py (point-mass env and the
-vectorised env), bench_quadrotor.py (quadrotor agent steps against raw mj_step),
-bench_train.py (ms per training step of each agent), bench_vs_sb3.py (our DDPG/CDDPG
-against Stable-Baselines3) and bench_render.py (headless frames per second), each writing
-JSON into --json-dir; then renders the tables.
+Runs, one after another on an otherwise idle machine: bench_vs_sb3.py (our DDPG/CDDPG
+against Stable-Baselines3), bench_update.py (what each change to the update bought),
+bench_parallel.py (training with N parallel envs), time_to_accuracy.py (wall time to a
+0.1 m helix error), bench_train.py (ms per training step of each agent), bench_env.py
+(point-mass env and the vectorised env), bench_quadrotor.py (quadrotor agent steps against
+raw mj_step) and bench_render.py (headless frames per second), each writing JSON into
+--json-dir; then renders the tables. ``--only NAME ...`` re-runs some of them;
 ``--render-only`` re-renders from existing JSON.
 
     python scripts/performance_report.py
@@ -21,18 +23,28 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+# The best configuration found for the time-to-accuracy aim (16 envs, 1 update per 4 env
+# steps), judged on the actor alone so that the figure is the RL policy's, not the C-Net's.
+BEST = ["--set", "num_envs=16", "--set", "agent.train_freq=4"]
 BENCHES = {
+    "vs_sb3": ["bench_vs_sb3.py", "--steps", "2000"],
+    "update": ["bench_update.py"],
+    "parallel": ["bench_parallel.py", "--steps", "2048"],
+    "tta_agent": ["time_to_accuracy.py", "--eval-every", "2000"],
+    "tta_actor": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "actor",
+                  "--max-steps", "60000", *BEST],
+    "train": ["bench_train.py", "--steps", "2000"],
     "env": ["bench_env.py", "--steps", "50000"],
     "quadrotor": ["bench_quadrotor.py", "--steps", "10000"],
-    "train": ["bench_train.py", "--steps", "2000"],
-    "vs_sb3": ["bench_vs_sb3.py", "--steps", "2000"],
     "render": ["bench_render.py", "--frames", "200"],
 }
 
 
-def run(json_dir: Path) -> None:
+def run(json_dir: Path, only: list[str] | None = None) -> None:
     json_dir.mkdir(parents=True, exist_ok=True)
     for name, cmd in BENCHES.items():
+        if only and name not in only:
+            continue
         out = json_dir / f"{name}.json"
         print(f"running {cmd[0]} ...", flush=True)
         t0 = time.perf_counter()
@@ -57,23 +69,84 @@ def render(json_dir: Path, doc: Path) -> None:
     if "vs_sb3" in load:
         d = load["vs_sb3"]
         res = d["results"]
-        base = next((r["env_steps_per_s"] for r in res if r["algo"] == "sb3_ddpg"), None)
         parts += ["## Training speed against Stable-Baselines3", "",
-                  f"Point mass, task track, obs error; actor 3 x 64, critic 3 x 128, batch "
-                  f"{d['meta']['batch']}, one update per env step; median of "
+                  f"Point mass, task track, obs error; actor 3 x 64, batch {d['meta']['batch']}, "
+                  "one update per env step, the same network widths for all; median of "
                   f"{d['meta']['repeats']} runs of {d['meta']['steps']} steps "
-                  "(`scripts/bench_vs_sb3.py`).", "",
-                  _table(["agent", "env steps/s", "ms per env step", "vs SB3 DDPG"],
-                         [[r["algo"], f"{r['env_steps_per_s']:.0f}",
-                           f"{r['ms_per_env_step']:.3f}",
-                           f"{r['env_steps_per_s'] / base:.2f}x" if base else "-"]
+                  "(`scripts/bench_vs_sb3.py`). Config `64`: critic 3 x 64; `default`: "
+                  "critic 3 x 128 (our agents' defaults).", ""]
+        rows = []
+        for r in res:
+            base = next((b["env_steps_per_s"] for b in res
+                         if b["algo"] == "sb3_ddpg" and b["config"] == r["config"]), None)
+            rows.append([r["config"], r["algo"], f"{r['env_steps_per_s']:.0f}",
+                         f"{r['ms_per_env_step']:.3f}",
+                         f"{r['env_steps_per_s'] / base:.2f}x" if base else "-"])
+        parts += [_table(["config", "agent", "env steps/s", "ms per env step", "vs SB3 DDPG"],
+                         rows), ""]
+        for name, floor in d["update_floor_ms"].items():
+            ours = next((r["ms_per_env_step"] for r in res
+                         if r["algo"] == "ddpg" and r["config"] == name), None)
+            ratio = f"{ours / floor:.2f}x" if ours else "-"
+            parts.append(f"- config `{name}`: the update's arithmetic alone (the same matrix "
+                         f"products as bare matmuls, forward and backward) takes {floor:.3f} "
+                         f"ms; one env step of our DDPG (act, env step, store, update) takes "
+                         f"{ratio} that floor.")
+        parts.append("")
+    if "update" in load:
+        res = load["update"]["results"]
+        paths = list(dict.fromkeys(r["path"] for r in res))
+        cases = list(dict.fromkeys((r["algo"], r["critic"]) for r in res))
+        ms = {(r["algo"], r["critic"], r["path"]): r["ms_per_update"] for r in res}
+        parts += ["## What helped, what did not", "",
+                  "Milliseconds per update on a full buffer, batch 256, each path giving the same "
+                  "bits (`scripts/bench_update.py`; tests/test_backprop.py checks the bits). "
+                  "`autograd` is the agents' first implementation (autograd's backward and "
+                  "`Adam.step()`, kept as `uav_track.agents.autograd_reference`); `manual` "
+                  "replaces autograd with hand-written backward passes calling the kernels "
+                  "autograd calls; `fused` then calls `torch._fused_adam_` directly instead of "
+                  "`Adam.step()`'s per-call bookkeeping.", "",
+                  _table(["agent", "critic", *paths],
+                         [[a, c, *(f"{ms[(a, c, p)]:.3f}" for p in paths)]
+                          for a, c in cases]), ""]
+    if "parallel" in load:
+        res = load["parallel"]["results"]
+        best = min(res, key=lambda r: r["ms_per_env_step"])
+        parts += ["## Training with N parallel envs", "",
+                  "`TrainConfig.num_envs` / `uav-track train --num-envs N`: one batched act, one "
+                  "vectorised env step and N stores per vector step; update ratio 1 = one update "
+                  "per env step (as above), 1/N = one per vector step; default networks "
+                  "(`scripts/bench_parallel.py`).", "",
+                  _table(["agent", "N envs", "update ratio", "batch", "env steps/s",
+                          "ms per env step"],
+                         [[r["algo"], str(r["num_envs"]), r["update_ratio"], str(r["batch"]),
+                           f"{r['env_steps_per_s']:.0f}", f"{r['ms_per_env_step']:.3f}"]
                           for r in res]), "",
-                  f"The update's arithmetic alone (the same matrix products as bare matmuls, "
-                  f"forward and backward): {d['update_floor_ms']:.3f} ms; one env step of our "
-                  "DDPG (act, env step, store, update) takes "
-                  + next((f"{r['ms_per_env_step'] / d['update_floor_ms']:.2f}x"
-                          for r in res if r["algo"] == "ddpg"), "-")
-                  + " that floor.", ""]
+                  f"Cheapest: {best['algo']} with {best['num_envs']} envs, update ratio "
+                  f"{best['update_ratio']}, batch {best['batch']}: "
+                  f"{best['ms_per_env_step']:.3f} ms per env step.", ""]
+    tta = [(k, load[k]) for k in ("tta_agent", "tta_actor") if k in load]
+    if tta:
+        parts += ["## Time to accuracy", "",
+                  "CDDPG from scratch on the point mass until the first helix evaluation (every "
+                  "2000 env steps) with mean composite error <= 0.1 m after 5 s "
+                  "(`scripts/time_to_accuracy.py`, wall time including the evaluation "
+                  "flights).", ""]
+        rows = []
+        for _, d in tta:
+            a = d["args"]
+            over = ", ".join(a.get("set") or []) or "defaults"
+            for r in d["runs"]:
+                rows.append([a["policy"], over, str(r["seed"]), str(r["reached"]),
+                             str(r["steps"]), str(r["updates"]), f"{r['wall_s']:.1f}",
+                             f"{r['final_err']:.3f}"])
+        parts += [_table(["judged", "configuration", "seed", "reached", "env steps", "updates",
+                          "wall s", "error m"], rows), "",
+                  "`agent` judges the action CDDPG flies, A + beta C: early on beta is near 1 "
+                  "and the C-Net, regressed onto a bounded PD law of the observed error "
+                  "(Section 3.1's target difference), does most of the work; that is fast "
+                  "supervised learning. `actor` judges the actor alone (no C-Net): the RL "
+                  "policy.", ""]
     if "train" in load:
         res = load["train"]["results"]
         parts += ["## Cost per training step (the paper's Fig. 8 quantity)", "",
@@ -120,9 +193,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json-dir", type=Path, default=REPO / "runs" / "bench")
     p.add_argument("--doc", type=Path, default=REPO / "docs" / "performance.md")
     p.add_argument("--render-only", action="store_true")
+    p.add_argument("--only", nargs="+", choices=list(BENCHES), default=None,
+                   help="re-run only these benchmarks (the others' JSON is reused)")
     args = p.parse_args(argv)
     if not args.render_only:
-        run(args.json_dir)
+        run(args.json_dir, args.only)
     render(args.json_dir, args.doc)
     return 0
 

@@ -1,10 +1,12 @@
 """Wall time for an agent to reach a helix error target on the point mass, from scratch.
 
-Trains (same loop as ``uav_track.training``: explore, step, store, update) and every
-``--eval-every`` env steps flies the deterministic policy along the paper helix; stops at the
-first evaluation whose mean composite error (t >= 5 s) is <= ``--target`` m. Reports the env
-steps and the wall time, with and without the evaluation flights, per seed, as JSON and a
-table. Any agent or env field can be set as in ``uav-track train --set``.
+Trains with the library's own steps (``training.train_step``, or ``vector_train_step`` with
+``--set num_envs=N``: explore, step, store, update) and every ``--eval-every`` env steps
+flies the deterministic policy along the paper helix; stops at the first evaluation whose
+mean composite error (t >= 5 s) is <= ``--target`` m. ``--policy actor`` judges the actor
+alone (no C-Net): the RL policy itself, not the hybrid action a compensated agent flies.
+Reports env steps and wall time, with and without the evaluation flights, per seed, as JSON
+and a table. Agent, env and training fields are set as in ``uav-track train --set``.
 
     python scripts/time_to_accuracy.py --algo cddpg --target 0.1 --seeds 0 1 2
 """
@@ -23,28 +25,52 @@ import torch
 
 from uav_track.agents import make_agent
 from uav_track.cli import CliError, parse_overrides
-from uav_track.training import default_config, evaluate_on_schedule, train_step
+from uav_track.evaluation import evaluate
+from uav_track.training import default_config, evaluate_on_schedule, train_step, vector_train_step
 
 
-def run(algo: str, seed: int, target: float, eval_every: int, max_steps: int,
-        over: dict) -> dict:
-    cfg = default_config(algo, agent=over["agent"], env=over["env"], seed=seed)
-    env = cfg.env.make()
-    agent = make_agent(algo, env.observation_space, env.action_space, cfg.agent, seed=seed)
+def _actor_error(agent, cfg) -> float:
+    e = cfg.env
+    res = evaluate(lambda o: agent.act(o, compensate=False), obs_mode=e.obs_mode,
+                   trajectory=cfg.eval_trajectory, seed=cfg.eval_seed,
+                   settle_time=cfg.eval_settle_time, plant=e.plant, dt=e.dt, a_max=e.a_max,
+                   success_radius=e.success_radius, plant_kwargs=dict(e.plant_kwargs))
+    return res.metrics["pos_err_mean"]
+
+
+def run(algo: str, seed: int, target: float, eval_every: int, max_steps: int, over: dict,
+        policy: str) -> dict:
+    cfg = default_config(algo, agent=over["agent"], env=over["env"],
+                         **{**over["train"], "seed": seed})
+    n = cfg.num_envs
+    env = cfg.env.make_vector(n) if n > 1 else cfg.env.make()
+    space = (env.single_observation_space, env.single_action_space) if n > 1 else (
+        env.observation_space, env.action_space)
+    agent = make_agent(algo, *space, cfg.agent, seed=seed)
+    if n > 1:
+        agent.set_num_envs(n)
     obs, _ = env.reset(seed=seed)
     agent.episode_start()
     t0 = time.perf_counter()
     eval_s, errs = 0.0, []
-    step = 0
+    step, next_eval = 0, eval_every
     while step < max_steps:
-        obs, _, term, trunc, _ = train_step(agent, env, obs, cfg)
-        step += 1
-        if term or trunc:
-            obs, _ = env.reset()
-            agent.episode_start()
-        if step % eval_every == 0:
+        if n > 1:  # the vector env resets finished envs itself
+            obs, _, term, trunc, _ = vector_train_step(agent, env, obs, cfg)
+            done = term | trunc
+            if done.any():
+                agent.episode_start(done.nonzero()[0])
+        else:
+            obs, _, term, trunc, _ = train_step(agent, env, obs, cfg)
+            if term or trunc:
+                obs, _ = env.reset()
+                agent.episode_start()
+        step += n
+        if step >= next_eval:
+            next_eval += eval_every
             te = time.perf_counter()
-            err = evaluate_on_schedule(agent, cfg, step)["pos_err_mean"]
+            err = (_actor_error(agent, cfg) if policy == "actor"
+                   else evaluate_on_schedule(agent, cfg, step)["pos_err_mean"])
             eval_s += time.perf_counter() - te
             errs.append((step, err))
             if err <= target:
@@ -52,8 +78,8 @@ def run(algo: str, seed: int, target: float, eval_every: int, max_steps: int,
     wall = time.perf_counter() - t0
     reached = bool(errs) and errs[-1][1] <= target
     return {"algo": algo, "seed": seed, "reached": reached, "steps": step,
-            "wall_s": wall, "train_wall_s": wall - eval_s, "final_err": errs[-1][1] if errs
-            else None, "curve": errs}
+            "updates": agent.updates, "wall_s": wall, "train_wall_s": wall - eval_s,
+            "final_err": errs[-1][1] if errs else None, "curve": errs}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,23 +89,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--eval-every", type=int, default=1000)
     p.add_argument("--max-steps", type=int, default=40_000)
+    p.add_argument("--policy", choices=("agent", "actor"), default="agent",
+                   help="judge the agent's action (default) or the actor alone (no C-Net)")
     p.add_argument("--set", action="append", metavar="FIELD=VALUE",
-                   help="agent.X=... or env.X=... override (repeatable)")
+                   help="[agent.|env.]field=value override (repeatable)")
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     try:
         over = parse_overrides(args.set)
-        rows = [run(args.algo, s, args.target, args.eval_every, args.max_steps, over)
-                for s in args.seeds]
+        rows = [run(args.algo, s, args.target, args.eval_every, args.max_steps, over,
+                    args.policy) for s in args.seeds]
     except (CliError, ValueError) as e:
         print(f"time_to_accuracy: error: {e}", file=sys.stderr)
         return 2
-    print(f"{args.algo}, target {args.target} m, overrides {args.set or 'none'}")
-    print(f"{'seed':>4} {'reached':>8} {'steps':>7} {'wall s':>8} {'train s':>8} {'err m':>7}")
+    print(f"{args.algo} ({args.policy}), target {args.target} m, overrides "
+          f"{args.set or 'none'}")
+    print(f"{'seed':>4} {'reached':>8} {'steps':>7} {'updates':>8} {'wall s':>8} "
+          f"{'train s':>8} {'err m':>7}")
     for r in rows:
-        print(f"{r['seed']:>4} {str(r['reached']):>8} {r['steps']:>7} {r['wall_s']:>8.1f} "
-              f"{r['train_wall_s']:>8.1f} {r['final_err']:>7.3f}")
+        print(f"{r['seed']:>4} {str(r['reached']):>8} {r['steps']:>7} {r['updates']:>8} "
+              f"{r['wall_s']:>8.1f} {r['train_wall_s']:>8.1f} {r['final_err']:>7.3f}")
     done = [r["wall_s"] for r in rows if r["reached"]]
     if done:
         print(f"median wall time to {args.target} m: {statistics.median(done):.1f} s "

@@ -1,4 +1,4 @@
-"""The hand-written backward passes give autograd's bits (tests/reference_update.py)."""
+"""The hand-written backward passes give autograd's bits (agents/autograd_reference.py)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import copy
 import numpy as np
 import pytest
 import torch
-from reference_update import reference_update
 
 from uav_track.agents import ALGOS, default_agent_config, make_agent
+from uav_track.agents.autograd_reference import reference_update
 from uav_track.agents.backprop import FusedAdam
 from uav_track.env import TrackingEnv
 

@@ -154,6 +154,9 @@ class FusedAdam:
     def __init__(self, optimizer: torch.optim.Adam) -> None:
         self.opt = optimizer
         self._state: tuple[list[Tensor], list[Tensor], list[Tensor]] | None = None
+        # Adding a list of tensors skips the per-tensor scalar wrap of _foreach_add_(x, 1).
+        self._ones = [torch.ones((), dtype=torch.float32)] * len(optimizer.param_groups[0]
+                                                                  ["params"])
 
     def reset(self) -> None:
         self._state = None
@@ -178,7 +181,7 @@ class FusedAdam:
             return
         exp_avgs, exp_avg_sqs, steps = self._state
         beta1, beta2 = group["betas"]
-        torch._foreach_add_(steps, 1)
+        torch._foreach_add_(steps, self._ones)
         torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps,
                            amsgrad=group["amsgrad"], lr=group["lr"], beta1=beta1, beta2=beta2,
                            weight_decay=group["weight_decay"], eps=group["eps"],

@@ -169,8 +169,10 @@ class ActorCriticAgent:
         return arr
 
     @torch.inference_mode()
-    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
-        """Normalised action mix(A(s), beta_t C(s)) (+ noise if exploring), clipped to [-1, 1]."""
+    def act(self, obs: np.ndarray, explore: bool = False, compensate: bool = True) -> np.ndarray:
+        """Normalised action mix(A(s), beta_t C(s)) (+ noise if exploring), clipped to [-1, 1].
+
+        ``compensate=False`` gives the actor alone (the RL policy without the C-Net)."""
         obs = self._checked(obs, self.obs_dim, "observation")
         if explore and obs.shape[:-1] != self.noise.shape[:-1]:
             raise ValueError(
@@ -179,7 +181,7 @@ class ActorCriticAgent:
                 f"{self.noise.shape})")
         obs_t = torch.from_numpy(obs)
         action = self._actor_f(obs_t)
-        if self.comp is not None:
+        if self.comp is not None and compensate:
             action = self.comp.mix(action, self.comp.cnet_f, obs_t, self.beta)
         action = action.numpy().astype(np.float64)
         if explore:

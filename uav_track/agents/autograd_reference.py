@@ -1,8 +1,8 @@
-"""The agents' update written with autograd and ``torch.optim.Adam.step`` (the oracle).
+"""The agents' update written with autograd and ``torch.optim.Adam.step``: the oracle.
 
 This is the textbook form of Eq. 11-19 that ``ActorCriticAgent.update`` computes with
-hand-written backward passes (uav_track/agents/backprop.py); tests/test_backprop.py runs both
-on twin agents and asserts the same bits.
+hand-written backward passes (``uav_track.agents.backprop``). tests/test_backprop.py runs
+both on twin agents and asserts the same bits; scripts/bench_update.py times both.
 """
 
 from __future__ import annotations
