@@ -4,10 +4,10 @@ All four train on the same point-mass env (task "track", obs "error") with the s
 sizes, batch size, learning start and one gradient update per env step, on one torch thread,
 in two configurations: "64" (actor and critic 3 x 64, the sizes the paper's era used) and
 "default" (actor 3 x 64, critic 3 x 128: our agents' defaults). Each is timed over
-``--steps`` env steps after the updates have started, ``--repeats`` times; the table gives
-the median env steps/s and ms per env step. It also times the update's floor: the same
-matrix products alone (forward and backward of critic and actor at that batch size), so the
-loop's overhead over its own arithmetic shows.
+``--steps`` env steps after the updates have started, ``--repeats`` times, round-robin over
+the agents; the table gives the median env steps/s and ms per env step. It also times the
+update's floor: the same matrix products alone (forward and backward of critic and actor at
+that batch size), so the loop's overhead over its own arithmetic shows.
 
     python scripts/bench_vs_sb3.py --out runs/bench/vs_sb3.json
 """
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import statistics
 import sys
@@ -54,7 +55,7 @@ def sb3(algo: str, steps: int, warmup: int, batch: int, critic: list[int]) -> fl
 
 
 def floor_ms(batch: int, critic: list[int], obs_dim: int = 12, act_dim: int = 3,
-             reps: int = 300) -> float:
+             reps: int = 100) -> float:
     """One DDPG update's arithmetic alone: critic fwd+bwd, target fwd, actor fwd+bwd, as bare
     matmuls (no autograd graph, no optimiser)."""
     g = torch.Generator().manual_seed(0)
@@ -92,10 +93,13 @@ def floor_ms(batch: int, critic: list[int], obs_dim: int = 12, act_dim: int = 3,
 
     for _ in range(20):
         update()
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        update()
-    return 1e3 * (time.perf_counter() - t0) / reps
+    best = math.inf
+    for _ in range(5):  # a floor: the best of five timings, not their median
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            update()
+        best = min(best, 1e3 * (time.perf_counter() - t0) / reps)
+    return best
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=2000, help="timed env steps per run")
     p.add_argument("--warmup", type=int, default=500)
     p.add_argument("--batch", type=int, default=256)
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--algos", nargs="+", default=["ddpg", "cddpg", "sb3_ddpg", "sb3_td3"])
     p.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
     p.add_argument("--out", type=Path, default=None)
@@ -117,14 +121,16 @@ def main(argv: list[str] | None = None) -> int:
     rows, floors = [], {}
     for name in args.configs:
         critic = CONFIGS[name]
-        for algo in args.algos:
-            fn = sb3 if algo.startswith("sb3_") else ours
-            times = [fn(algo, args.steps, args.warmup, args.batch, critic)
-                     for _ in range(args.repeats)]
-            med = statistics.median(times)
+        times: dict[str, list[float]] = {a: [] for a in args.algos}
+        for _ in range(args.repeats):  # round-robin, so a slow spell hits every agent alike
+            for algo in args.algos:
+                fn = sb3 if algo.startswith("sb3_") else ours
+                times[algo].append(fn(algo, args.steps, args.warmup, args.batch, critic))
+        for algo, ts in times.items():
+            med = statistics.median(ts)
             rows.append({"config": name, "critic": critic, "algo": algo,
                          "env_steps_per_s": args.steps / med,
-                         "ms_per_env_step": 1e3 * med / args.steps, "runs_s": times})
+                         "ms_per_env_step": 1e3 * med / args.steps, "runs_s": ts})
         floors[name] = floor_ms(args.batch, critic)
     print(f"batch {args.batch}, actor {ACTOR}, 1 update per env step, median of "
           f"{args.repeats} x {args.steps} steps")

@@ -31,6 +31,8 @@ BENCHES = {
     "update": ["bench_update.py"],
     "parallel": ["bench_parallel.py", "--steps", "2048"],
     "tta_agent": ["time_to_accuracy.py", "--eval-every", "2000"],
+    "tta_actor_1env": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "actor",
+                       "--max-steps", "60000"],
     "tta_actor": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "actor",
                   "--max-steps", "60000", *BEST],
     "train": ["bench_train.py", "--steps", "2000"],
@@ -109,6 +111,18 @@ def render(json_dir: Path, doc: Path) -> None:
                   _table(["agent", "critic", *paths],
                          [[a, c, *(f"{ms[(a, c, p)]:.3f}" for p in paths)]
                           for a, c in cases]), ""]
+        for (a, c) in cases:
+            first, last = ms[(a, c, paths[0])], ms[(a, c, paths[2])]
+            two = ms[(a, c, paths[3])]
+            parts.append(f"- {a}, critic {c}: {first / last:.2f}x faster than autograd "
+                         f"({100 * (1 - ms[(a, c, paths[1])] / first):.0f} % from the "
+                         f"hand-written backward, "
+                         f"{100 * (1 - last / ms[(a, c, paths[1])]):.0f} % more from the direct "
+                         f"Adam call); a second torch thread "
+                         + (f"costs {100 * (two / last - 1):.0f} %" if two > last
+                            else f"saves {100 * (1 - two / last):.0f} %")
+                         + " (the ops are too small to split across two cores).")
+        parts.append("")
     if "parallel" in load:
         res = load["parallel"]["results"]
         best = min(res, key=lambda r: r["ms_per_env_step"])
@@ -124,8 +138,11 @@ def render(json_dir: Path, doc: Path) -> None:
                           for r in res]), "",
                   f"Cheapest: {best['algo']} with {best['num_envs']} envs, update ratio "
                   f"{best['update_ratio']}, batch {best['batch']}: "
-                  f"{best['ms_per_env_step']:.3f} ms per env step.", ""]
-    tta = [(k, load[k]) for k in ("tta_agent", "tta_actor") if k in load]
+                  f"{best['ms_per_env_step']:.3f} ms per env step. At update ratio 1 the "
+                  "update is nearly all of the cost, so N envs alone change little; the speed "
+                  "comes from fewer updates per env step, which also changes how much is "
+                  "learned per env step (see the time to accuracy below).", ""]
+    tta = [(k, load[k]) for k in ("tta_agent", "tta_actor_1env", "tta_actor") if k in load]
     if tta:
         parts += ["## Time to accuracy", "",
                   "CDDPG from scratch on the point mass until the first helix evaluation (every "
