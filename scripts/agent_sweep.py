@@ -59,6 +59,20 @@ def run_one(job: dict) -> dict:
             "ms_per_step": float(np.mean([e["ms_per_step"] for e in eps]))}
 
 
+def stale(job: dict) -> str | None:
+    """Why the run folder holds another sweep's run (its budget or schedule differ), if so."""
+    path = Path(job["run_dir"]) / "config.json"
+    if not path.exists():
+        return None
+    saved = json.loads(path.read_text())
+    want = {"total_steps": job["steps"], "eval_every": job["eval_every"]}
+    for key, value in want.items():
+        if saved.get(key) != value:
+            return (f"{job['run_dir']} holds a run with {key}={saved.get(key)}, this sweep asks "
+                    f"for {value}: use another --out")
+    return None
+
+
 def _fmt(values: list) -> str:
     got = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
     missing = len(values) - len(got)
@@ -114,6 +128,9 @@ def main() -> None:
              "eval_every": args.eval_every, "streak": args.streak,
              "run_dir": str(root / f"{a}-{o}-s{s}")}
             for o in args.obs_modes for a in args.algos for s in args.seeds]
+    problems = [msg for msg in map(stale, jobs) if msg]
+    if problems:
+        raise SystemExit(f"agent_sweep: error: {problems[0]}")
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run_one, jobs))
     root.mkdir(parents=True, exist_ok=True)

@@ -48,11 +48,14 @@ def timed_training(algo: str, obs_mode: str, steps: int, warmup: int, seed: int 
 
 def bench(algo: str, obs_mode: str, steps: int, warmup: int, seed: int = 0) -> dict:
     train_time, agent, obs = timed_training(algo, obs_mode, steps, warmup, seed)
-    t0 = time.perf_counter()
-    n_upd = max(steps // 4, 50)
-    for _ in range(n_upd):
-        agent.update()
-    update_ms = 1e3 * (time.perf_counter() - t0) / n_upd
+    n_upd = max(steps // 12, 50)
+    timings = []
+    for _ in range(3):  # median of three: one slow spell on a shared machine is not the cost
+        t0 = time.perf_counter()
+        for _ in range(n_upd):
+            agent.update()
+        timings.append(1e3 * (time.perf_counter() - t0) / n_upd)
+    update_ms = sorted(timings)[1]
     t0 = time.perf_counter()
     for _ in range(steps):
         agent.act(obs, explore=True)

@@ -76,19 +76,21 @@ def floor_ms(batch: int, critic: list[int], obs_dim: int = 12, act_dim: int = 3,
             hs.append(h)
         return hs
 
-    def bwd(ws, hs, weights=True):
+    def bwd(ws, hs, weights=True, input_grad=False):
         d = torch.ones(hs[-1].shape)
-        for w, h in zip(reversed(ws), reversed(hs[:-1]), strict=True):
+        last = len(ws) - 1
+        for k, (w, h) in enumerate(zip(reversed(ws), reversed(hs[:-1]), strict=True)):
             if weights:
                 _ = h.T @ d  # weight gradient
-            d = d @ w.T  # input gradient
+            if k < last or input_grad:  # the net's own input needs no gradient
+                d = d @ w.T
 
     def update():
         fwd(crit, x)  # target critic on (s', a')
         fwd(act, s)  # target actor
         bwd(crit, fwd(crit, x))  # critic loss
         hs = fwd(act, s)
-        bwd(crit, fwd(crit, x), weights=False)  # actor loss: d Q / d a only
+        bwd(crit, fwd(crit, x), weights=False, input_grad=True)  # actor loss: d Q / d a
         bwd(act, hs)
 
     for _ in range(20):

@@ -23,16 +23,17 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-# The best configuration found for the time-to-accuracy aim (16 envs, 1 update per 4 env
-# steps), judged on the actor alone so that the figure is the RL policy's, not the C-Net's.
-BEST = ["--set", "num_envs=16", "--set", "agent.train_freq=4"]
+# The configuration picked for the time-to-accuracy aim (16 envs, 1 update per 4 env steps;
+# the better of two tried on seed 0), judged on the actor alone so that the figure is the RL
+# policy's, not the C-Net's, and reported on seeds it was not picked on.
+BEST = ["--set", "num_envs=16", "--set", "agent.train_freq=4", "--seeds", "3", "4", "5"]
 BENCHES = {
     "vs_sb3": ["bench_vs_sb3.py", "--steps", "2000"],
     "update": ["bench_update.py"],
     "parallel": ["bench_parallel.py", "--steps", "2048"],
     "tta_agent": ["time_to_accuracy.py", "--eval-every", "2000"],
     "tta_actor_1env": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "actor",
-                       "--max-steps", "60000"],
+                       "--max-steps", "60000", "--seeds", "3", "4", "5"],
     "tta_actor": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "actor",
                   "--max-steps", "60000", *BEST],
     "train": ["bench_train.py", "--steps", "2000"],

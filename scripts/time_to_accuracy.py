@@ -67,7 +67,8 @@ def run(algo: str, seed: int, target: float, eval_every: int, max_steps: int, ov
                 agent.episode_start()
         step += n
         if step >= next_eval:
-            next_eval += eval_every
+            while next_eval <= step:  # N envs may cross several evaluation points at once
+                next_eval += eval_every
             te = time.perf_counter()
             err = (_actor_error(agent, cfg) if policy == "actor"
                    else evaluate_on_schedule(agent, cfg, step)["pos_err_mean"])

@@ -75,21 +75,23 @@ def test_update_equals_autograd_bit_for_bit(algo, variant):
     np.testing.assert_array_equal(fast.act(obs), ref.act(obs))
 
 
-def test_fused_adam_matches_torch_after_a_state_reload():
+@pytest.mark.parametrize("options", [{}, {"amsgrad": True}, {"weight_decay": 0.1},
+                                     {"weight_decay": 0.1, "decoupled_weight_decay": True}])
+def test_fused_adam_matches_torch_step_and_survives_a_state_reload(options):
     g = torch.Generator().manual_seed(0)
     params = [torch.randn(5, 4, generator=g), torch.randn(5, generator=g)]
     twin = [p.clone() for p in params]
-    opt = torch.optim.Adam(params, lr=1e-2, fused=True)
-    ref = torch.optim.Adam(twin, lr=1e-2, fused=True)
+    opt = torch.optim.Adam(params, lr=1e-2, fused=True, **options)
+    ref = torch.optim.Adam(twin, lr=1e-2, fused=True, **options)
     fast = FusedAdam(opt)
     for k in range(6):
         grads = [torch.randn(p.shape, generator=g) for p in params]
-        if k == 3:  # a checkpoint reload swaps Adam's state tensors
-            opt.load_state_dict(copy.deepcopy(ref.state_dict()))  # as checkpoints do
-            fast.reset()
+        if k == 3:  # a checkpoint reload swaps Adam's state tensors; no reset() is called
+            opt.load_state_dict(copy.deepcopy(ref.state_dict()))
         fast.step(params, grads)
         for p, gr in zip(twin, grads, strict=True):
             p.grad = gr.clone()
         ref.step()
     for p, q in zip(params, twin, strict=True):
         assert torch.equal(p, q)
+    assert opt.state[params[0]]["step"].item() == 6

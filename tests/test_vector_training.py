@@ -60,6 +60,16 @@ def test_update_ratio_counts_env_steps(n, train_freq):
     assert len(agent.buffer) == 10 * n
 
 
+def test_qac_refuses_parallel_transitions():
+    env = TrackingEnv(obs_mode="error")
+    agent = make_agent("qac", env.observation_space, env.action_space,
+                       default_agent_config("qac", **TINY_AGENT), seed=0)
+    with pytest.raises(ValueError, match="online learner"):
+        agent.observe_batch(*transitions(8))
+    agent.observe_batch(*transitions(1))  # one env is fine
+    assert agent.steps == 1
+
+
 def test_parallel_exploration_draws_one_noise_row_per_env():
     agent = agent_pair(noise="ou")[0]
     obs = np.zeros((5, 12), np.float32)

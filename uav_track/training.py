@@ -590,7 +590,9 @@ def _run_vector(config: TrainConfig, run_dir: Path, venv: PointMassVectorEnv,
         if ls.step >= ls.next_checkpoint and ls.step < config.total_steps:
             while ls.next_checkpoint <= ls.step:
                 ls.next_checkpoint += config.checkpoint_every or config.total_steps
+            t_save = time.perf_counter()
             save(complete=False)
+            t_start += time.perf_counter() - t_save  # as in the one-env loop: not training
     bar.close()
     if ls.step >= config.total_steps:
         _log_eval(config, run_dir, agent, ls)

@@ -148,12 +148,19 @@ def neg_mean_grad(q: Tensor) -> Tensor:
 class FusedAdam:
     """``torch.optim.Adam(fused=True)``'s step on given gradients, without its per-call
     bookkeeping (~0.2 ms here). The Adam object keeps the state, so checkpoints are
-    unchanged; call :meth:`reset` after ``optimizer.load_state_dict`` (it swaps the state
-    tensors)."""
+    unchanged; when ``optimizer.load_state_dict`` swaps the state tensors the next step sees
+    it and re-reads them (:meth:`reset` does so at once). Options the direct call does not
+    implement (amsgrad, decoupled weight decay, several groups, unfused) use Adam.step()."""
 
     def __init__(self, optimizer: torch.optim.Adam) -> None:
         self.opt = optimizer
         self._state: tuple[list[Tensor], list[Tensor], list[Tensor]] | None = None
+        groups = optimizer.param_groups
+        g = groups[0]
+        # The direct call covers plain fused Adam; anything else goes through Adam.step().
+        self._direct = (len(groups) == 1 and g["fused"] and not g["amsgrad"]
+                        and not g.get("decoupled_weight_decay", False)
+                        and not g["capturable"] and not g["differentiable"])
         # Adding a list of tensors skips the per-tensor scalar wrap of _foreach_add_(x, 1).
         self._ones = [torch.ones((), dtype=torch.float32)] * len(optimizer.param_groups[0]
                                                                   ["params"])
@@ -163,7 +170,10 @@ class FusedAdam:
 
     def step(self, params: list[Tensor], grads: list[Tensor], grad_clip: float = 0.0) -> None:
         group = self.opt.param_groups[0]
-        if self._state is None or grad_clip > 0 or not group["fused"]:
+        if (self._state is not None
+                and self.opt.state.get(params[0], {}).get("exp_avg") is not self._state[0][0]):
+            self._state = None  # Adam's state was replaced (load_state_dict): re-read it
+        if self._state is None or grad_clip > 0 or not self._direct:
             # First step (Adam creates its state lazily), clipping or an unfused build: let
             # torch do it, with the gradients placed where it reads them.
             for p, g in zip(params, grads, strict=True):
@@ -173,7 +183,7 @@ class FusedAdam:
             self.opt.step()
             for p in params:
                 p.grad = None
-            if group["fused"]:
+            if self._direct:
                 st = self.opt.state
                 self._state = ([st[p]["exp_avg"] for p in params],
                                [st[p]["exp_avg_sq"] for p in params],
@@ -183,6 +193,6 @@ class FusedAdam:
         beta1, beta2 = group["betas"]
         torch._foreach_add_(steps, self._ones)
         torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps,
-                           amsgrad=group["amsgrad"], lr=group["lr"], beta1=beta1, beta2=beta2,
+                           amsgrad=False, lr=group["lr"], beta1=beta1, beta2=beta2,
                            weight_decay=group["weight_decay"], eps=group["eps"],
                            maximize=group["maximize"], grad_scale=None, found_inf=None)

@@ -218,6 +218,9 @@ class ActorCriticAgent:
         """
         obs = self._checked(obs, self.obs_dim, "obs")
         n = obs.shape[0] if obs.ndim == 2 else 0
+        if n > 1 and not self.uses_target_networks:
+            raise ValueError(f"{self.config.algo.upper()} is an online learner from one stream "
+                             "of transitions (no replay): observe one env at a time")
         next_obs = self._checked(next_obs, self.obs_dim, "next_obs")
         actions = self._checked(actions, self.act_dim, "actions")
         try:
