@@ -27,17 +27,29 @@ from torch.nn import functional as F
 _aten = torch.ops.aten
 
 
-def linears(module: nn.Module) -> list[nn.Linear]:
+class Dense(NamedTuple):
+    """One nn.Linear's parameters, with the transposed view F.linear builds on every call
+    (a view: in-place updates of the weight show through it)."""
+
+    weight: Tensor
+    weight_t: Tensor
+    bias: Tensor
+
+
+def linears(module: nn.Module) -> list[Dense]:
     """The Linear layers of ``module`` in registration order."""
-    return [m for m in module.modules() if isinstance(m, nn.Linear)]
+    return [Dense(m.weight, m.weight.t(), m.bias) for m in module.modules()
+            if isinstance(m, nn.Linear)]
 
 
-def forward(layers: Sequence[nn.Linear], x: Tensor, out: str) -> list[Tensor]:
+def forward(layers: Sequence[Dense], x: Tensor, out: str) -> list[Tensor]:
     """[x, h_1, ..., h_n]: ReLU after every layer but the last, ``out`` after the last."""
     hs = [x]
     last = len(layers) - 1
     for i, layer in enumerate(layers):
-        x = F.linear(x, layer.weight, layer.bias)
+        # F.linear on a batch is exactly addmm(b, x, W.t()); one sample takes its own path.
+        x = (torch.addmm(layer.bias, x, layer.weight_t) if x.dim() == 2
+             else F.linear(x, layer.weight, layer.bias))
         act = out if i == last else "relu"
         if act == "relu":
             x = torch.relu(x)
@@ -47,7 +59,7 @@ def forward(layers: Sequence[nn.Linear], x: Tensor, out: str) -> list[Tensor]:
     return hs
 
 
-def backward(layers: Sequence[nn.Linear], hs: Sequence[Tensor], grad: Tensor, out: str,
+def backward(layers: Sequence[Dense], hs: Sequence[Tensor], grad: Tensor, out: str,
              weights: bool = True, input_grad: bool = False
              ) -> tuple[list[Tensor], Tensor | None]:
     """Backpropagate ``grad`` (d loss / d hs[-1]) through ``forward``'s tape.
@@ -92,7 +104,7 @@ class CriticFns:
         self.state = linears(critic.state_branch)
         self.action = linears(critic.action_branch)
         self.joint = linears(critic.joint)
-        self.n_state = self.state[-1].out_features
+        self.n_state = self.state[-1].weight.shape[0]
 
     def forward(self, obs: Tensor, act: Tensor) -> tuple[Tensor, CriticTape]:
         hs_s = forward(self.state, scale(self.critic.scaler, obs), "relu")
