@@ -1,7 +1,7 @@
 """What each change to the update bought: ms per update along the way to today's code.
 
 Times one agent update (sample, TD target, critic, actor, C-Net, target nets) on a full
-buffer, one path after another, all giving the same bits (tests/test_backprop.py):
+buffer, the paths taking turns, all giving the same bits (tests/test_backprop.py):
 
 - ``autograd``: autograd's ``backward()`` and ``torch.optim.Adam(fused=True).step()`` (the
   agents' first implementation, kept as ``uav_track.agents.autograd_reference``);
@@ -46,31 +46,41 @@ def filled_agent(algo: str, size: str, seed: int = 0):
     return agent
 
 
-def time_path(algo: str, size: str, path: str, reps: int, repeats: int) -> float:
-    agent = filled_agent(algo, size)
-    update = {"autograd": lambda: reference_update(agent)}.get(path, agent.update)
-    if path == "manual+Adam.step":
-        step = FusedAdam.step
+class _ThroughAdamStep(FusedAdam):
+    """FusedAdam that always hands the step to Adam.step() (no cached state)."""
 
-        def through_torch(self, params, grads, grad_clip=0.0):
-            self.reset()  # no cached state: FusedAdam hands the step to Adam.step()
-            step(self, params, grads, grad_clip)
-        FusedAdam.step = through_torch
-    torch.set_num_threads(2 if path.endswith("2 threads") else 1)
-    try:
-        for _ in range(30):
-            update()
-        runs = []
-        for _ in range(repeats):
+    def step(self, params, grads, grad_clip=0.0):
+        self.reset()
+        super().step(params, grads, grad_clip)
+
+
+def make_update(algo: str, size: str, path: str):
+    agent = filled_agent(algo, size)
+    if path == "autograd":
+        return lambda: reference_update(agent)
+    if path == "manual+Adam.step":
+        agent._actor_adam = _ThroughAdamStep(agent.actor_opt)
+        agent._critic_adam = _ThroughAdamStep(agent.critic_opt)
+        if agent.comp is not None:
+            agent.comp._adam = _ThroughAdamStep(agent.comp.optimizer)
+    return agent.update
+
+
+def time_paths(algo: str, size: str, reps: int, repeats: int) -> dict[str, float]:
+    """Median ms per update of each path; the paths take turns so that a slow spell of a
+    shared machine hits all of them alike."""
+    updates = {path: make_update(algo, size, path) for path in PATHS}
+    runs: dict[str, list[float]] = {path: [] for path in PATHS}
+    for k in range(repeats + 1):
+        for path, update in updates.items():
+            torch.set_num_threads(2 if path.endswith("2 threads") else 1)
             t0 = time.perf_counter()
-            for _ in range(reps):
+            for _ in range(reps if k else 30):  # the first round warms up
                 update()
-            runs.append(1e3 * (time.perf_counter() - t0) / reps)
-        return statistics.median(runs)
-    finally:
-        if path == "manual+Adam.step":
-            FusedAdam.step = step
-        torch.set_num_threads(1)
+            if k:
+                runs[path].append(1e3 * (time.perf_counter() - t0) / reps)
+    torch.set_num_threads(1)
+    return {path: statistics.median(v) for path, v in runs.items()}
 
 
 PATHS = ("autograd", "manual+Adam.step", "manual+fused", "manual+fused, 2 threads")
@@ -78,8 +88,8 @@ PATHS = ("autograd", "manual+Adam.step", "manual+fused", "manual+fused, 2 thread
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--reps", type=int, default=300, help="updates per timing")
-    p.add_argument("--repeats", type=int, default=3, help="timings per case (median)")
+    p.add_argument("--reps", type=int, default=150, help="updates per timing")
+    p.add_argument("--repeats", type=int, default=5, help="timings per case (median)")
     p.add_argument("--algos", nargs="+", default=["ddpg", "cddpg"])
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args()
@@ -87,7 +97,7 @@ def main() -> None:
     print(f"{'agent':<6} {'critic':<8} " + " ".join(f"{x:>24}" for x in PATHS))
     for algo in args.algos:
         for size in SIZES:
-            ms = {path: time_path(algo, size, path, args.reps, args.repeats) for path in PATHS}
+            ms = time_paths(algo, size, args.reps, args.repeats)
             rows += [{"algo": algo, "critic": size, "path": k, "ms_per_update": v}
                      for k, v in ms.items()]
             print(f"{algo:<6} {size:<8} " + " ".join(f"{ms[x]:>24.3f}" for x in PATHS),

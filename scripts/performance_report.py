@@ -115,11 +115,13 @@ def render(json_dir: Path, doc: Path) -> None:
         for (a, c) in cases:
             first, last = ms[(a, c, paths[0])], ms[(a, c, paths[2])]
             two = ms[(a, c, paths[3])]
+            adam = 100 * (1 - last / ms[(a, c, paths[1])])
             parts.append(f"- {a}, critic {c}: {first / last:.2f}x faster than autograd "
                          f"({100 * (1 - ms[(a, c, paths[1])] / first):.0f} % from the "
-                         f"hand-written backward, "
-                         f"{100 * (1 - last / ms[(a, c, paths[1])]):.0f} % more from the direct "
-                         f"Adam call); a second torch thread "
+                         "hand-written backward; "
+                         + (f"a further {adam:.0f} % from the direct Adam call" if adam > 0
+                            else f"the direct Adam call measured {-adam:.0f} % slower here")
+                         + "); a second torch thread "
                          + (f"costs {100 * (two / last - 1):.0f} %" if two > last
                             else f"saves {100 * (1 - two / last):.0f} %")
                          + " (the ops are too small to split across two cores).")
