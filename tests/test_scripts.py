@@ -1,0 +1,60 @@
+"""The benchmark scripts run end to end at tiny sizes and write the JSON the docs are built from."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
+
+
+def run(script: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPTS / script), *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_bench_parallel_writes_one_row_per_case(tmp_path):
+    out = tmp_path / "p.json"
+    res = run("bench_parallel.py", "--steps", "64", "--warmup", "64", "--algos", "ddpg",
+              "--envs", "1", "8", "--batches", "16", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(out.read_text())["results"]
+    assert [(r["num_envs"], r["update_ratio"], r["train_freq"]) for r in rows] == [
+        (1, "1", 1), (8, "1", 1), (8, "1/8", 8)]
+    assert all(r["ms_per_env_step"] > 0 and r["env_steps_per_s"] > 0 for r in rows)
+
+
+def test_bench_update_times_every_path(tmp_path):
+    out = tmp_path / "u.json"
+    res = run("bench_update.py", "--reps", "2", "--repeats", "1", "--algos", "ddpg",
+              "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(out.read_text())["results"]
+    assert {(r["critic"], r["path"]) for r in rows} == {
+        (c, p) for c in ("64", "default")
+        for p in ("autograd", "manual+Adam.step", "manual+fused", "manual+fused, 2 threads")}
+    assert all(r["ms_per_update"] > 0 for r in rows)
+
+
+def test_time_to_accuracy_with_parallel_envs_and_the_actor_alone(tmp_path):
+    out = tmp_path / "t.json"
+    res = run("time_to_accuracy.py", "--seeds", "0", "--eval-every", "200", "--max-steps",
+              "400", "--target", "100", "--policy", "actor", "--set", "num_envs=4", "--set",
+              "agent.learning_starts=100", "--set", "agent.batch_size=16", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    (row,) = json.loads(out.read_text())["runs"]
+    assert row["reached"] and row["steps"] == 200 and row["curve"][0][0] == 200
+    bad = run("time_to_accuracy.py", "--seeds", "0", "--set", "num_envs=4", "--algo", "qac")
+    assert bad.returncode == 2 and "online" in bad.stderr
+
+
+def test_agent_sweep_refuses_a_run_folder_of_another_budget(tmp_path):
+    run_dir = tmp_path / "track" / "ddpg-error-s0"
+    run_dir.mkdir(parents=True)
+    (run_dir / "config.json").write_text(json.dumps({"total_steps": 999, "eval_every": 2500}))
+    res = run("agent_sweep.py", "--steps", "500", "--seeds", "0", "--algos", "ddpg",
+              "--obs-modes", "error", "--out", str(tmp_path))
+    assert res.returncode != 0
+    assert "total_steps=999" in res.stderr and "another --out" in res.stderr
