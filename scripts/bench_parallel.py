@@ -21,38 +21,24 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from uav_track.agents import make_agent
-from uav_track.training import default_config, train_step, vector_train_step
+from uav_track.training import default_config, make_env, make_training_agent, train_and_reset
 
 
 def timed(algo: str, n: int, train_freq: int, batch: int, steps: int, warmup: int,
           seed: int = 0) -> float:
     """Seconds for ``steps`` env steps after ``warmup`` env steps."""
-    cfg = default_config(algo, num_envs=n, agent={
+    cfg = default_config(algo, num_envs=n, seed=seed, agent={
         "learning_starts": warmup, "actor_starts": 0, "train_freq": train_freq,
         "batch_size": batch})
-    env = cfg.env.make_vector(n) if n > 1 else cfg.env.make()
-    spaces = ((env.single_observation_space, env.single_action_space) if n > 1
-              else (env.observation_space, env.action_space))
-    agent = make_agent(algo, *spaces, cfg.agent, seed=seed)
-    if n > 1:
-        agent.set_num_envs(n)
+    env = make_env(cfg)
+    agent = make_training_agent(cfg, env)
     obs, _ = env.reset(seed=seed)
 
     def run(k: int) -> float:
         nonlocal obs
         t0 = time.perf_counter()
         for _ in range(max(1, k // n)):
-            if n > 1:
-                obs, _, term, trunc, _ = vector_train_step(agent, env, obs, cfg)
-                done = term | trunc
-                if done.any():
-                    agent.episode_start(done.nonzero()[0])
-            else:
-                obs, _, term, trunc, _ = train_step(agent, env, obs, cfg)
-                if term or trunc:
-                    obs, _ = env.reset()
-                    agent.episode_start()
+            obs = train_and_reset(agent, env, obs, cfg)
         return time.perf_counter() - t0
 
     run(warmup)

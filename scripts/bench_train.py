@@ -18,28 +18,25 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from uav_track.agents import ALGOS, make_agent
-from uav_track.training import default_config, train_step
+from uav_track.agents import ALGOS
+from uav_track.training import default_config, make_env, make_training_agent, train_and_reset
 
 
 def timed_training(algo: str, obs_mode: str, steps: int, warmup: int, seed: int = 0,
                    **agent_kw):
     """Seconds for ``steps`` training steps after ``warmup`` (act, env step, store, update);
     also returns the agent and the last observation for further timing."""
-    cfg = default_config(algo, env={"obs_mode": obs_mode},  # steady state: actor on at once
+    cfg = default_config(algo, env={"obs_mode": obs_mode}, seed=seed,  # actor on at once
                          agent={"learning_starts": warmup, "actor_starts": 0, **agent_kw})
-    env = cfg.env.make()
-    agent = make_agent(algo, env.observation_space, env.action_space, cfg.agent, seed=seed)
-    obs, _ = env.reset(seed=seed)
+    env = make_env(cfg)
+    agent = make_training_agent(cfg, env)
+    obs, _ = env.reset(seed=cfg.seed)
 
     def run(n: int) -> float:
         nonlocal obs
         t0 = time.perf_counter()
         for _ in range(n):
-            obs, _, term, trunc, _ = train_step(agent, env, obs, cfg)
-            if term or trunc:
-                obs, _ = env.reset()
-                agent.episode_start()
+            obs = train_and_reset(agent, env, obs, cfg)
         return time.perf_counter() - t0
 
     run(warmup)  # fill the buffer; the last warm-up step starts the updates

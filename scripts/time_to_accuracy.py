@@ -23,10 +23,15 @@ from pathlib import Path
 
 import torch
 
-from uav_track.agents import make_agent
 from uav_track.cli import CliError, parse_overrides
 from uav_track.evaluation import evaluate
-from uav_track.training import default_config, evaluate_on_schedule, train_step, vector_train_step
+from uav_track.training import (
+    default_config,
+    evaluate_on_schedule,
+    make_env,
+    make_training_agent,
+    train_and_reset,
+)
 
 
 def _actor_error(agent, cfg) -> float:
@@ -43,28 +48,15 @@ def run(algo: str, seed: int, target: float, eval_every: int, max_steps: int, ov
     cfg = default_config(algo, agent=over["agent"], env=over["env"],
                          **{**over["train"], "seed": seed})
     n = cfg.num_envs
-    env = cfg.env.make_vector(n) if n > 1 else cfg.env.make()
-    space = (env.single_observation_space, env.single_action_space) if n > 1 else (
-        env.observation_space, env.action_space)
-    agent = make_agent(algo, *space, cfg.agent, seed=seed)
-    if n > 1:
-        agent.set_num_envs(n)
+    env = make_env(cfg)
+    agent = make_training_agent(cfg, env)
     obs, _ = env.reset(seed=seed)
     agent.episode_start()
     t0 = time.perf_counter()
     eval_s, errs = 0.0, []
     step, next_eval = 0, eval_every
     while step < max_steps:
-        if n > 1:  # the vector env resets finished envs itself
-            obs, _, term, trunc, _ = vector_train_step(agent, env, obs, cfg)
-            done = term | trunc
-            if done.any():
-                agent.episode_start(done.nonzero()[0])
-        else:
-            obs, _, term, trunc, _ = train_step(agent, env, obs, cfg)
-            if term or trunc:
-                obs, _ = env.reset()
-                agent.episode_start()
+        obs = train_and_reset(agent, env, obs, cfg)
         step += n
         if step >= next_eval:
             while next_eval <= step:  # N envs may cross several evaluation points at once

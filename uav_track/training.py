@@ -355,7 +355,7 @@ def train(config: TrainConfig, stop_after: int | None = None) -> TrainResult:
     final checkpoint): for time-sliced jobs and the resume tests.
     """
     run_dir = Path(config.run_dir)
-    env = _make_env(config)  # bad env values fail here, before any file is touched
+    env = make_env(config)  # bad env values fail here, before any file is touched
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         # A stale checkpoint from an earlier run here must never be resumed against new CSVs.
@@ -387,13 +387,27 @@ def resume(run_dir: str | Path, stop_after: int | None = None) -> TrainResult:
     if not (run_dir / "checkpoints" / "last.pt").exists():
         return train(config, stop_after=stop_after)
     checkpoint = _load_checkpoint(run_dir)
-    return _run(config, run_dir, _make_env(config), checkpoint, stop_after=stop_after)
+    return _run(config, run_dir, make_env(config), checkpoint, stop_after=stop_after)
 
 
-def _make_env(config: TrainConfig) -> Any:
+def make_env(config: TrainConfig) -> Any:
+    """The training env: ``config.env.make()``, or its vector twin for ``num_envs`` > 1."""
     if config.num_envs > 1:
         return config.env.make_vector(config.num_envs)
     return config.env.make()
+
+
+def make_training_agent(config: TrainConfig, env: Any) -> ActorCriticAgent:
+    """``config``'s agent for ``env`` (from :func:`make_env`), seeded with ``config.seed``,
+    its exploration noise drawing one row per parallel env."""
+    vector = config.num_envs > 1
+    agent = make_agent(config.agent.algo,
+                       env.single_observation_space if vector else env.observation_space,
+                       env.single_action_space if vector else env.action_space,
+                       config.agent, seed=config.seed)
+    if vector:
+        agent.set_num_envs(config.num_envs)
+    return agent
 
 
 def train_step(agent: ActorCriticAgent, env: Any, obs: Any, config: TrainConfig) -> tuple:
@@ -404,9 +418,31 @@ def train_step(agent: ActorCriticAgent, env: Any, obs: Any, config: TrainConfig)
     action = agent.act(obs, explore=True)
     next_obs, reward, terminated, truncated, info = env.step(action)
     if config.failure_penalty and info.get("failure") is not None:
-        reward -= info["distance"] / max(1.0 - config.agent.gamma, 1e-3)
+        reward -= _failure_penalty(info["distance"], config)
     agent.observe(obs, action, reward, next_obs, terminated, truncated)
     return next_obs, reward, terminated, truncated, info
+
+
+def _failure_penalty(distance: Any, config: TrainConfig) -> Any:
+    """The return of staying at ``distance`` forever (see TrainConfig.failure_penalty)."""
+    return distance / max(1.0 - config.agent.gamma, 1e-3)
+
+
+def train_and_reset(agent: ActorCriticAgent, env: Any, obs: Any, config: TrainConfig) -> Any:
+    """One training step (:func:`train_step`, or :func:`vector_train_step` for N envs), then a
+    new episode wherever one ended (env reset, noise restart); returns the observation to act
+    on next. For loops that train without writing a run folder (benchmarks, scripts)."""
+    if config.num_envs > 1:  # the vector env has already reset the finished envs
+        obs, _, terminated, truncated, _ = vector_train_step(agent, env, obs, config)
+        done = terminated | truncated
+        if done.any():
+            agent.episode_start(np.flatnonzero(done))
+        return obs
+    obs, _, terminated, truncated, _ = train_step(agent, env, obs, config)
+    if terminated or truncated:
+        obs, _ = env.reset()
+        agent.episode_start()
+    return obs
 
 
 def _start(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
@@ -442,8 +478,7 @@ def vector_train_step(agent: ActorCriticAgent, venv: PointMassVectorEnv, obs: np
     actions = agent.act(obs, explore=True)
     next_obs, reward, terminated, truncated, info = venv.step(actions)
     if config.failure_penalty:
-        reward = reward - info["out_of_bounds"] * (
-            info["distance"] / max(1.0 - config.agent.gamma, 1e-3))
+        reward = reward - info["out_of_bounds"] * _failure_penalty(info["distance"], config)
     stored_next = next_obs
     if "final_obs" in info:
         done = info["_final_obs"]
@@ -458,8 +493,7 @@ def _run(config: TrainConfig, run_dir: Path, env: Any,
     if config.num_envs > 1:
         return _run_vector(config, run_dir, env, checkpoint, stop_after)
     torch.set_num_threads(config.torch_threads)
-    agent = make_agent(config.agent.algo, env.observation_space, env.action_space,
-                       config.agent, seed=config.seed)
+    agent = make_training_agent(config, env)
     ls = _start(config, run_dir, agent, checkpoint)
     if checkpoint is None:
         obs, _ = env.reset(seed=config.seed)
@@ -530,9 +564,7 @@ def _run_vector(config: TrainConfig, run_dir: Path, venv: PointMassVectorEnv,
     envs' episodes do not end together), so they hold the vector env's whole state."""
     torch.set_num_threads(config.torch_threads)
     n = config.num_envs
-    agent = make_agent(config.agent.algo, venv.single_observation_space,
-                       venv.single_action_space, config.agent, seed=config.seed)
-    agent.set_num_envs(n)
+    agent = make_training_agent(config, venv)
     ls = _start(config, run_dir, agent, checkpoint)
     ep_reward, ep_steps, ep_dist = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
     if checkpoint is None:
@@ -609,5 +641,5 @@ def _result(run_dir: Path, agent: ActorCriticAgent) -> TrainResult:
 
 
 __all__ = ["EnvConfig", "TrainConfig", "TrainResult", "default_config",
-           "evaluate_on_schedule", "load_agent", "read_csv", "resume", "train", "train_step",
-           "vector_train_step"]
+           "evaluate_on_schedule", "load_agent", "make_env", "make_training_agent", "read_csv",
+           "resume", "train", "train_and_reset", "train_step", "vector_train_step"]

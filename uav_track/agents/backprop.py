@@ -174,8 +174,7 @@ class FusedAdam:
                         and not g.get("decoupled_weight_decay", False)
                         and not g["capturable"] and not g["differentiable"])
         # Adding a list of tensors skips the per-tensor scalar wrap of _foreach_add_(x, 1).
-        self._ones = [torch.ones((), dtype=torch.float32)] * len(optimizer.param_groups[0]
-                                                                  ["params"])
+        self._ones = [torch.ones((), dtype=torch.float32)] * len(g["params"])
 
     def reset(self) -> None:
         self._state = None

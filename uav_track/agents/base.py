@@ -113,7 +113,6 @@ class ActorCriticAgent:
         self.steps = 0  # env steps observed: drives beta_t, the noise decay, update timing
         self.updates = 0
         self.last_losses: dict[str, float] = {}
-        self.num_envs: int | None = None  # set_num_envs: parallel envs the noise serves
 
     # -- subclass hooks -------------------------------------------------------------------
     def _buffer_capacity(self) -> int:
@@ -152,8 +151,12 @@ class ActorCriticAgent:
         ``None`` (the default) is one env and one (act_dim,) action."""
         if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
             raise ValueError(f"num_envs must be a positive int or None, got {n!r}")
-        self.num_envs = n
         self.noise.resize(n)
+
+    @property
+    def num_envs(self) -> int | None:
+        """The parallel envs :meth:`set_num_envs` sized the noise for (None: one env)."""
+        return self.noise.shape[0] if len(self.noise.shape) == 2 else None
 
     def _checked(self, x: Any, dim: int, what: str) -> np.ndarray:
         """``x`` as float32 of trailing size ``dim``, or a ValueError (never NaN into a net)."""
@@ -349,8 +352,6 @@ class ActorCriticAgent:
         self.critic.load_state_dict(state["critic"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
-        self._actor_adam.reset()
-        self._critic_adam.reset()
         if self.uses_target_networks:
             self.actor_target.load_state_dict(state["actor_target"])
             self.critic_target.load_state_dict(state["critic_target"])

@@ -148,6 +148,5 @@ class Compensation:
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.cnet.load_state_dict(state["cnet"])
         self.optimizer.load_state_dict(state["optimizer"])
-        self._adam.reset()
         if self.cnet_target is not None:
             self.cnet_target.load_state_dict(state["cnet_target"])
