@@ -164,11 +164,21 @@ class ActorCriticAgent:
                 f"exploring on observations of shape {obs.shape} needs set_num_envs("
                 f"{obs.shape[0] if obs.ndim == 2 else None}) first (the noise draws "
                 f"{self.noise.shape})")
+        return self._act(obs, explore, compensate)
+
+    def _act(self, obs: np.ndarray, explore: bool, compensate: bool = True) -> np.ndarray:
         action = self.backend.policy(torch.from_numpy(obs), self.beta if compensate else 0.0)
         action = action.numpy().astype(np.float64)
         if explore:
             action = action + self.noise()
         return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+    @torch.inference_mode()
+    def explore_env(self, obs: np.ndarray) -> np.ndarray:
+        """``act(obs, explore=True)`` for the training loop, on the (n, dim) observations of the
+        env it trains on: those are finite by the env's contract, so the checks ``act`` makes
+        for any caller are skipped (they cost as much as the env step's arithmetic)."""
+        return self._act(obs.astype(np.float32), True)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.act(obs, explore=False)
@@ -220,6 +230,19 @@ class ActorCriticAgent:
                 f"rewards {np.shape(rewards)}, flags {[f.shape for f in flags]}")
         self.buffer.add_batch(obs, actions, rewards * self.config.reward_scale,
                               next_obs, *flags)
+        return self._advance(n)
+
+    def observe_env(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
+                    next_obs: np.ndarray, terminated: np.ndarray,
+                    truncated: np.ndarray) -> dict[str, float] | None:
+        """:meth:`observe_batch` for the training loop: the env's own finite arrays and the
+        actions :meth:`explore_env` gave, stored without re-checking them."""
+        n = len(obs)
+        if n > 1 and not self.uses_target_networks:
+            raise ValueError(f"{self.config.algo.upper()} is an online learner from one stream "
+                             "of transitions (no replay): observe one env at a time")
+        self.buffer.add_batch(obs, actions, rewards * self.config.reward_scale, next_obs,
+                              terminated, truncated)
         return self._advance(n)
 
     def _advance(self, n: int) -> dict[str, float] | None:

@@ -63,6 +63,14 @@ class ReplayBuffer:
                   next_obs: np.ndarray, terminated: np.ndarray, truncated: np.ndarray) -> None:
         """Store n transitions (leading axis) in env order, as n calls of :meth:`add` would."""
         n = len(obs)
+        if n == 1:  # one env: plain row writes, a third of the cost of the fancy indexing
+            i = self.ptr
+            for f, value in zip(_FIELDS, (obs, act, rew, next_obs, terminated, truncated),
+                                strict=True):
+                getattr(self, f)[i] = value[0]
+            self.ptr = (i + 1) % self.capacity
+            self.size = min(self.size + 1, self.capacity)
+            return
         idx = (self.ptr + np.arange(n)) % self.capacity
         if n > self.capacity:  # only the newest ``capacity`` survive, as with n adds
             idx, keep = idx[-self.capacity:], slice(n - self.capacity, n)

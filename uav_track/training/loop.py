@@ -154,14 +154,14 @@ def train_step(agent: ActorCriticAgent, env: Any, obs: np.ndarray) -> tuple:
     """Act with exploration on every env, step, store and update. The buffer gets each
     finished episode's true last observation (``final_obs``), not the next one's first.
     Returns ``(next_obs, reward, terminated, truncated, info)``."""
-    actions = agent.act(obs, explore=True)
+    actions = agent.explore_env(obs)
     next_obs, reward, terminated, truncated, info = env.step(actions)
     stored_next = next_obs
     if "final_obs" in info:
         stored_next = next_obs.copy()
         for i in np.flatnonzero(info["_final_obs"]):
             stored_next[i] = info["final_obs"][i]
-    agent.observe_batch(obs, actions, reward, stored_next, terminated, truncated)
+    agent.observe_env(obs, actions, reward, stored_next, terminated, truncated)
     return next_obs, reward, terminated, truncated, info
 
 
