@@ -222,3 +222,52 @@ def test_resume_before_the_first_checkpoint_starts_over(tmp_path):
     again = resume(cut)
     assert seeded(read_csv(cut / "metrics.csv")) == seeded(read_csv(tmp_path / "a/metrics.csv"))
     assert again.agent.steps == full.agent.steps == 200
+
+
+# A writer SIGKILLed inside atomic_path (after writing, before the rename): its temp file.
+_KILLED_WRITER = """
+import sys, time
+from pathlib import Path
+from uav_track.atomic import atomic_path
+with atomic_path(Path(sys.argv[1])) as tmp:
+    tmp.write_bytes(b"half a checkpoint" * 1000)
+    print(tmp, flush=True)
+    time.sleep(60)
+"""
+
+
+def killed_writer_temp(target) -> tuple[str, int]:
+    proc = subprocess.Popen([sys.executable, "-c", _KILLED_WRITER, str(target)],
+                            stdout=subprocess.PIPE, text=True)
+    tmp = proc.stdout.readline().strip()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    return tmp, proc.pid
+
+
+def test_temp_files_of_a_killed_save_are_removed_when_the_run_is_taken_over(tmp_path):
+    from uav_track.cli import main
+
+    cfg = default_config("ddpg", agent=AGENT, total_steps=200, eval_every=0,
+                         checkpoint_every=100, run_dir=str(tmp_path / "run"), progress=False)
+    train(cfg, stop_after=150)
+    ckpt_dir = tmp_path / "run" / "checkpoints"
+    stale = [killed_writer_temp(ckpt_dir / "last.pt"),
+             killed_writer_temp(tmp_path / "run" / "metrics.csv")]
+    for tmp, pid in stale:
+        assert os.path.basename(tmp).startswith(".") and f".{pid}.tmp" in tmp
+        assert os.path.getsize(tmp) == 17_000  # what a SIGKILL mid-save leaves behind
+    # A temp whose writer is alive (this test process's parent) is someone's save in flight.
+    live = ckpt_dir / f".last.{os.getppid()}.tmp.pt"
+    live.write_bytes(b"in flight")
+    assert main(["train", "--resume", str(tmp_path / "run"), "--no-progress"]) == 0
+    assert [os.path.exists(tmp) for tmp, _ in stale] == [False, False]
+    assert live.exists()
+    assert load_checkpoint(tmp_path / "run")["loop"]["step"] == 200
+    # A fresh lock on a folder (a new run, or a grid's run before it trains) cleans up too.
+    fresh = tmp_path / "fresh"
+    tmp, _ = killed_writer_temp(fresh / "checkpoints" / "last.pt")
+    from uav_track.training import RunLock
+
+    with RunLock(fresh):
+        assert not os.path.exists(tmp) and live.exists()

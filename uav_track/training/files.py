@@ -10,7 +10,7 @@ from typing import Any
 
 import torch
 
-from uav_track.atomic import atomic_path
+from uav_track.atomic import atomic_path, remove_stale_temps
 
 CHECKPOINT_FORMAT = 2
 """2: one payload for any number of envs (the vector env's whole state), the run's config
@@ -83,7 +83,8 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
 class RunLock:
     """One writer per run folder: an OS lock (``fcntl.flock``) on ``.lock``, which holds
     the owner's pid. The kernel drops the lock when its process dies, so a stale lock file
-    from a killed run is simply taken over."""
+    from a killed run is simply taken over, and so are the temp files a writer killed
+    mid-save left behind (removed on acquisition when their writer is dead)."""
 
     def __init__(self, run_dir: Path) -> None:
         self.path = Path(run_dir) / ".lock"
@@ -104,6 +105,8 @@ class RunLock:
         os.ftruncate(fd, 0)
         os.write(fd, str(os.getpid()).encode())
         self._fd = fd
+        for folder in (self.path.parent, self.path.parent / "checkpoints"):
+            remove_stale_temps(folder, own=True)
         return self
 
     def release(self) -> None:
