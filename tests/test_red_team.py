@@ -250,11 +250,6 @@ def run_cli(args: list[str], cwd: Path, **env: str) -> subprocess.CompletedProce
                           env={**base, **env}, capture_output=True, text=True, timeout=120)
 
 
-def error_lines(stderr: str) -> list[str]:
-    """The stderr lines that are not a progress bar (the video command draws one first)."""
-    return [line for line in stderr.strip().splitlines() if "frame/s]" not in line]
-
-
 @pytest.mark.parametrize("args", [
     ["eval", "reference", "--plant", "quadrotor"],  # never renders
     ["video", "reference", "--plant", "point_mass", "--out", "v.mp4"],
@@ -262,18 +257,35 @@ def error_lines(stderr: str) -> list[str]:
 def test_an_unknown_mujoco_gl_is_one_line_with_the_hint(tmp_path, args):
     out = run_cli(args, tmp_path, MUJOCO_GL="bogus")
     assert out.returncode == 2, out.stderr
-    lines = error_lines(out.stderr)
+    lines = out.stderr.strip().splitlines()  # the error alone: no progress bar before it
     assert len(lines) == 1, out.stderr
     assert "MUJOCO_GL='bogus'" in lines[0]
     assert "set MUJOCO_GL to one of egl, osmesa" in lines[0]
     assert not (tmp_path / "v.mp4").exists()
 
 
+@pytest.mark.parametrize(("value", "said"), [
+    ("bogus", "is not an OpenGL backend MuJoCo knows; set MUJOCO_GL to one of egl, osmesa"),
+    ("disable", "turns MuJoCo's rendering off"),
+])
+def test_video_checks_the_gl_backend_before_any_output(tmp_path, capsys, monkeypatch,
+                                                       value, said):
+    # mujoco is imported in this process already (with a working backend), so only the
+    # video's own check can notice the bad value: without it the video would render.
+    monkeypatch.setenv("MUJOCO_GL", value)
+    assert main(["video", "reference", "--out", str(tmp_path / "v.mp4")]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""  # not even the "flying ..." line: nothing is flown
+    assert err.count("\n") == 1 and err.startswith("uav-track video: error: MUJOCO_GL=")
+    assert f"MUJOCO_GL={value!r}" in err and said in err
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.skipif(bool(ctypes.util.find_library("OSMesa")), reason="OSMesa is installed")
 def test_a_missing_backend_library_is_one_line_with_the_install_hint(tmp_path):
     out = run_cli(["eval", "reference", "--plant", "quadrotor"], tmp_path, MUJOCO_GL="osmesa")
     assert out.returncode == 2, out.stderr
-    lines = error_lines(out.stderr)
+    lines = out.stderr.strip().splitlines()
     assert len(lines) == 1, out.stderr
     assert "apt-get install libosmesa6" in lines[0]
 

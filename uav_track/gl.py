@@ -11,8 +11,15 @@ from __future__ import annotations
 
 import ctypes.util
 import os
+import platform
 
 GL_BACKENDS = ("egl", "osmesa")
+# The MUJOCO_GL values MuJoCo accepts (mujoco/rendering/classic/gl_context.py): these switch
+# rendering off, the others pick a backend.
+_DISABLED = ("disable", "disabled", "off", "false", "0")
+_ACCEPTED = ("enable", "enabled", "on", "true", "1", "glfw", "") + {
+    "Linux": ("glx", "egl", "osmesa"), "Windows": ("wgl",), "Darwin": ("cgl",)}.get(
+        platform.system(), ())
 INSTALL_HINT = {
     "egl": "install Mesa's EGL: apt-get install libegl1 libgl1-mesa-dri",
     "osmesa": "install OSMesa: apt-get install libosmesa6",
@@ -72,3 +79,23 @@ def import_mujoco():
             f"{hint}, or set MUJOCO_GL=disable when nothing is rendered"
         ) from e
     return mujoco
+
+
+def check_render_backend() -> None:
+    """One RuntimeError line now if MuJoCo cannot render offscreen, so that a command that
+    renders fails before it prints progress or flies a path it cannot draw.
+
+    Checks the ``MUJOCO_GL`` name (again: mujoco reads it once, at import, so a process that
+    imported it earlier would not notice a bad value) and opens, then frees, a 1x1 context.
+    """
+    mujoco = import_mujoco()
+    backend, hint = _gl_hint()
+    if backend in _DISABLED:
+        raise RuntimeError(f"MUJOCO_GL={backend!r} turns MuJoCo's rendering off; {hint}")
+    if backend not in _ACCEPTED:
+        raise RuntimeError(f"MUJOCO_GL={backend!r} is not an OpenGL backend MuJoCo knows; "
+                           f"{hint}")
+    try:
+        mujoco.GLContext(1, 1).free()
+    except Exception as e:  # the backend's library is missing, or no context can be made
+        raise gl_error(e) from e

@@ -33,9 +33,11 @@ def record_video(
 
     from uav_track.envs import TrackingEnv
     from uav_track.evaluation import as_policy
+    from uav_track.gl import check_render_backend
     from uav_track.progress import progress_bar
 
     check_video_args(path, fps)
+    check_render_backend()  # a GL failure is one line before the progress bar, not after it
     declared = getattr(policy, "obs_mode", None) or getattr(
         getattr(policy, "config", None), "obs_mode", None
     )

@@ -71,10 +71,12 @@ def add_video_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_video(args: argparse.Namespace) -> int:
+    from uav_track.gl import check_render_backend
     from uav_track.video import check_video_args, record_video
 
     if args.out is not None:
         check_video_args(args.out, args.fps)
+    check_render_backend()  # before any output: a machine that cannot render says so first
     flight = resolve_flight(args)
     print(flight.describe())
     for note in flight.notes:
