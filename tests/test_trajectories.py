@@ -24,6 +24,10 @@ def _all_trajectories(seed: int = 0) -> list[Trajectory]:
 def test_derivatives_match_finite_differences(traj):
     t = np.linspace(0.5, traj.duration - 0.5, 97)
     h = 1e-4
+    # Piecewise shapes: a derivative (or, for steps, the position) jumps at a breakpoint.
+    breaks = np.asarray(getattr(traj, "breakpoints", ()))
+    if breaks.size:
+        t = t[np.abs(t[:, None] - breaks[None, :]).min(axis=1) > 2 * h]
     fd_vel = (traj.pos(t + h) - traj.pos(t - h)) / (2 * h)
     fd_acc = (traj.vel(t + h) - traj.vel(t - h)) / (2 * h)
     np.testing.assert_allclose(traj.vel(t), fd_vel, atol=1e-6)
@@ -97,3 +101,16 @@ def test_bad_helix_parameters(bad):
 def test_unknown_trajectory_name():
     with pytest.raises(ValueError, match="unknown trajectory 'spiral'; choose one of helix"):
         make_trajectory("spiral")
+
+
+def test_existing_generators_draw_what_they_always_drew():
+    """Adding generators must not change a seeded draw of the old names (pinned before)."""
+    pinned = {
+        "random_helix": [6.916892400385838, 3.5334241800106736, 1.4260054680542176],
+        "smooth": [2.5402097415532094, 2.0284809112185895, 3.7361122900499293],
+        "fixed": [6.125859199442003, 8.574924208726179, 7.481171212206742],
+        "mixed": [8.574924208726179, 7.481171212206742, 2.5268647099153267],
+    }
+    for name, pos in pinned.items():
+        traj = make_trajectory(name, np.random.default_rng(7))
+        np.testing.assert_allclose(traj.pos(3.0), pos, rtol=0, atol=1e-12, err_msg=name)

@@ -7,7 +7,9 @@ controller may use them as feed-forward.
 
 The paper's experiments (Section 3.2) are :class:`Helix` (Fig. 10-15) and
 :class:`AcceleratingHelix` (Fig. 16-18). Training targets are drawn by :func:`make_trajectory`
-from a numpy ``Generator`` and always stay inside the workspace for their whole duration.
+from a numpy ``Generator`` and always stay inside the workspace for their whole duration;
+"train_family" (:func:`random_training_target`) spans the speeds, accelerations and shapes
+of issue 14, and :mod:`uav_track.heldout` holds the shapes it never draws.
 """
 
 from __future__ import annotations
@@ -17,6 +19,12 @@ from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+
+from uav_track.heldout import heldout_family
+from uav_track.shapes import ChirpHelix, StepHover, Waypoints, describe, leg_profile
+from uav_track.shapes import check_duration as _check_duration
+from uav_track.shapes import check_finite as _finite
+from uav_track.shapes import stack_xyz as _stack
 
 WORKSPACE_LOW = 0.0  # m, every axis
 WORKSPACE_HIGH = 10.0  # m, every axis
@@ -44,36 +52,6 @@ class Trajectory(Protocol):
     def vel(self, t: float | np.ndarray) -> np.ndarray: ...
 
     def acc(self, t: float | np.ndarray) -> np.ndarray: ...
-
-
-def describe(trajectory: object) -> str:
-    """One line naming a trajectory: its repr, cut to 120 characters."""
-    try:
-        text = " ".join(repr(trajectory).split())
-    except Exception:  # a broken __repr__ must not hide the real error
-        text = f"<{type(trajectory).__name__}>"
-    return text if len(text) <= 120 else text[:117] + "..."
-
-
-def _finite(owner: str, **values: object) -> None:
-    for name, value in values.items():
-        try:
-            ok = bool(np.all(np.isfinite(np.asarray(value, dtype=np.float64))))
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ValueError(f"{owner} needs finite numbers for {name}, got {describe(value)}")
-
-
-def _check_duration(owner: str, duration: object) -> float:
-    try:
-        d = float(duration)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        d = math.nan
-    if not (math.isfinite(d) and d > 0):
-        raise ValueError(f"{owner}: duration must be a finite number of seconds > 0, "
-                         f"got {duration!r}")
-    return d
 
 
 def check_trajectory(trajectory: Trajectory) -> float:
@@ -108,10 +86,6 @@ def check_sample(name: str, method: str, t: float, value: object) -> None:
                          f"({got}), not an array of shape (3,)")
     if not np.isfinite(arr).all():
         raise ValueError(f"{name}: {method}(t={t:g}) is not finite: {arr.tolist()}")
-
-
-def _stack(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    return np.stack(np.broadcast_arrays(x, y, z), axis=-1)
 
 
 class Helix:
@@ -333,6 +307,140 @@ def random_mixed(rng: np.random.Generator) -> Trajectory:
     return (random_helix, random_smooth_path, random_fixed_point)[rng.integers(3)](rng)
 
 
+# ------------------------------------------------------------------ the training family
+# Issue 14: train on targets that span what a tracking controller meets in the box, not
+# only paper-rate helices. Each draw is scaled so that its binding limit (speed or
+# acceleration) reaches a random fraction of this envelope, so draws cover it evenly.
+TRAIN_MAX_SPEED = 1.6  # m/s, the largest |v| a training target reaches
+TRAIN_MAX_ACCEL = 1.2  # m/s^2, the largest |a| (0.6 of the env's default a_max)
+
+
+def _box() -> tuple[float, float]:
+    return WORKSPACE_LOW + WORKSPACE_MARGIN, WORKSPACE_HIGH - WORKSPACE_MARGIN
+
+
+def _vigour(rng: np.random.Generator) -> float:
+    """The fraction of the envelope a draw's binding limit reaches."""
+    return rng.uniform(0.2, 1.0)
+
+
+def _circle(rng: np.random.Generator) -> tuple[float, tuple[float, float], float, float]:
+    """(radius (m), centre (m), climb (m/s), z0 (m)) of a helix that fits the box for
+    TRAINING_DURATION, climbing or descending."""
+    lo, hi = _box()
+    radius = rng.uniform(0.5, 4.0)
+    cx, cy = rng.uniform(lo + radius, hi - radius, size=2)
+    rise = rng.uniform(-0.9, 0.9) * (hi - lo)  # m over the whole duration
+    z0 = rng.uniform(lo - min(rise, 0.0), hi - max(rise, 0.0))
+    return radius, (cx, cy), rise / TRAINING_DURATION, z0
+
+
+def random_fast_helix(rng: np.random.Generator) -> Helix:
+    """A constant-rate helix with random radius (0.5-4 m), climb and rate, up to the envelope.
+
+    Speed sqrt((R w)^2 + c^2) and acceleration R w^2 are constant along it."""
+    radius, center, climb, z0 = _circle(rng)
+    w_max = min(math.sqrt(TRAIN_MAX_SPEED**2 - climb**2) / radius,
+                math.sqrt(TRAIN_MAX_ACCEL / radius))
+    omega = _vigour(rng) * w_max * rng.choice([-1.0, 1.0])
+    turns = TRAINING_DURATION * abs(omega) / (2.0 * math.pi)
+    return Helix(center, radius, omega, climb, z0, rng.uniform(0, 2 * math.pi), turns)
+
+
+def random_chirp_helix(rng: np.random.Generator) -> ChirpHelix:
+    """A helix speeding up or slowing down: its rate sweeps linearly between w_hi and a
+    random 0-60 % of it, so |v| = R |w| and |a| = R sqrt(alpha^2 + w^4) peak at w_hi."""
+    radius, center, climb, z0 = _circle(rng)
+    ratio = rng.uniform(0.0, 0.6)
+    vigour, sign = _vigour(rng), rng.choice([-1.0, 1.0])
+    # With w_hi = k and alpha = k (1 - ratio) / T: solve R^2 (k^2 b^2 + k^4) = A^2 for k^2.
+    b, a = (1.0 - ratio) / TRAINING_DURATION, vigour * TRAIN_MAX_ACCEL / radius
+    k_acc = math.sqrt((math.sqrt(b**4 + 4.0 * a * a) - b * b) / 2.0)
+    w_hi = sign * min(vigour * math.sqrt(TRAIN_MAX_SPEED**2 - climb**2) / radius, k_acc)
+    w0, w1 = (ratio * w_hi, w_hi) if rng.random() < 0.5 else (w_hi, ratio * w_hi)
+    return ChirpHelix(center, radius, w0, w1, climb, z0, rng.uniform(0, 2 * math.pi),
+                      TRAINING_DURATION)
+
+
+def random_multisine(rng: np.random.Generator) -> SmoothPath:
+    """2-4 sinusoids per axis, time-scaled so that the peak |v| or |a| (measured every
+    0.01 s) reaches a random fraction of the envelope."""
+    lo, hi = _box()
+    n = int(rng.integers(2, 5))
+    omegas = rng.uniform(0.1, 1.0, size=(3, n))  # rad/s before the time scaling
+    amplitudes = rng.uniform(0.2, 1.0, (3, n)) * rng.choice([-1.0, 1.0], (3, n))
+    reach = np.abs(amplitudes).sum(-1)
+    amplitudes *= (np.minimum(reach, (hi - lo) / 2) / reach)[:, None]
+    reach = np.abs(amplitudes).sum(-1)
+    center = rng.uniform(lo + reach, hi - reach)
+    phases = rng.uniform(0, 2 * math.pi, size=(3, n))
+    path = SmoothPath(center, amplitudes, omegas, phases, TRAINING_DURATION)
+    t = np.linspace(0.0, TRAINING_DURATION, 6001)
+    v_peak = np.linalg.norm(path.vel(t), axis=1).max()
+    a_peak = np.linalg.norm(path.acc(t), axis=1).max()
+    # Scaling the rates by k <= 1 flies the first k T seconds of the same path, k times as
+    # fast: peaks k v_peak and k^2 a_peak. 0.995 covers the peaks between samples.
+    k = min(1.0, 0.995 * _vigour(rng) * min(TRAIN_MAX_SPEED / v_peak,
+                                            math.sqrt(TRAIN_MAX_ACCEL / a_peak)))
+    return SmoothPath(center, amplitudes, omegas * k, phases, TRAINING_DURATION)
+
+
+def random_waypoints(rng: np.random.Generator) -> Waypoints:
+    """Straight legs between random points of the box, rest to rest with smooth speed ramps
+    (cruise 0.25-1 x 1.6 m/s, peak acceleration 0.25-1 x 1.2 m/s^2), pausing 0-3 s."""
+    lo, hi = _box()
+    points, legs, elapsed = [rng.uniform(lo, hi, 3)], [], 0.0
+    while elapsed < TRAINING_DURATION:
+        nxt = rng.uniform(lo, hi, 3)
+        length = float(np.linalg.norm(nxt - points[-1]))
+        if length < 0.3:  # too short to be a leg
+            continue
+        speed, accel = rng.uniform(0.25, 1.0) * TRAIN_MAX_SPEED, \
+            rng.uniform(0.25, 1.0) * TRAIN_MAX_ACCEL
+        dwell = rng.uniform(0.0, 3.0)
+        _, ta, tc = leg_profile(length, speed, accel)
+        elapsed += float(2.0 * ta + tc) + dwell
+        points.append(nxt)
+        legs.append((speed, accel, dwell))
+    speeds, accels, dwells = np.array(legs).T
+    return Waypoints(np.array(points), speeds, accels, dwells, TRAINING_DURATION)
+
+
+def random_step_hover(rng: np.random.Generator) -> StepHover:
+    """Hover, jumping 0.3-3 m in a random direction every 3-10 s (clipped into the box)."""
+    lo, hi = _box()
+    times, points = [0.0], [rng.uniform(lo, hi, 3)]
+    while (t := times[-1] + rng.uniform(3.0, 10.0)) < TRAINING_DURATION:
+        direction = rng.normal(size=3)
+        step = rng.uniform(0.3, 3.0) * direction / np.linalg.norm(direction)
+        points.append(np.clip(points[-1] + step, lo, hi))
+        times.append(t)
+    return StepHover(np.array(times), np.array(points), TRAINING_DURATION)
+
+
+TRAINING_FAMILY: dict[str, tuple[Callable[[np.random.Generator], Trajectory], float]] = {
+    "helix": (random_fast_helix, 0.25),
+    "chirp_helix": (random_chirp_helix, 0.10),
+    "multisine": (random_multisine, 0.25),
+    "waypoints": (random_waypoints, 0.25),
+    "steps": (random_step_hover, 0.15),
+}
+"""The training family's shapes: name -> (generator, probability of being drawn)."""
+
+
+def random_training_target(rng: np.random.Generator) -> Trajectory:
+    """One draw of the training family: a shape of :data:`TRAINING_FAMILY`, then its
+    parameters. Never a shape of :mod:`uav_track.heldout`."""
+    generators, weights = zip(*TRAINING_FAMILY.values(), strict=True)
+    return generators[int(rng.choice(len(generators), p=weights))](rng)
+
+
+def random_heldout(rng: np.random.Generator) -> Trajectory:
+    """One of the fixed held-out targets, uniformly: for evaluation only, never training."""
+    family = heldout_family()
+    return family[int(rng.integers(len(family)))][1]
+
+
 TRAJECTORIES: dict[str, Callable[[np.random.Generator], Trajectory]] = {
     "helix": lambda rng: Helix(),
     "accelerating_helix": lambda rng: AcceleratingHelix(),
@@ -340,8 +448,13 @@ TRAJECTORIES: dict[str, Callable[[np.random.Generator], Trajectory]] = {
     "smooth": random_smooth_path,
     "fixed": random_fixed_point,
     "mixed": random_mixed,
+    "train_family": random_training_target,
+    "steps": random_step_hover,
+    "heldout_family": random_heldout,
 }
-"""Trajectory names: the paper's two fixed test paths and the random training generators."""
+"""Trajectory names: the paper's two fixed test paths, the random training generators
+("train_family" is issue 14's broad one; "steps" its step-change part) and, for evaluation
+only, "heldout_family" (one of :func:`uav_track.heldout.heldout_family`'s targets)."""
 
 
 def check_trajectory_name(name: str) -> str:
