@@ -330,6 +330,61 @@ def test_the_size_estimate_and_its_limit():
         check_sizes(AgentConfig(), memory=10**6)
 
 
+ALL_ALGOS = ["--algos", "qac", "ddpg", "cqac", "cddpg"]
+
+
+@pytest.mark.parametrize(("argv", "shown"), [
+    (["train", "--num-envs", "10000000"], "TrainConfig.num_envs=10000000 is more than 10000"),
+    (["train", "--set", "num_envs=20000"], "TrainConfig.num_envs=20000 is more than 10000"),
+    (["train", "--steps", "1000000000000000"],
+     "TrainConfig.total_steps=1000000000000000 is more than 1_000_000_000 env steps"),
+    (["compare", "--seeds", "0-100000000"], "--seeds 0-100000000 gives 100000001 seeds"),
+    (["compare", "--seeds", "0-3,5", "9-10009"], "--seeds 0-3,5 9-10009 gives 10006 seeds"),
+    (["compare", "--seeds", "0-2999", *ALL_ALGOS],
+     "the grid has 12000 runs (1 plants x 4 algos x 3000 seeds x 1 override combinations)"),
+    (["compare", "--steps", "1000000000000000"], "--steps must be in [1, 1_000_000_000]"),
+    (["reproduce", "--seeds-quadrotor", "100000000"], "--seeds-quadrotor 100000000 is more"),
+    (["reproduce", "--budget", "10000000000"], "--budget must be in [1, 1_000_000_000]"),
+])
+def test_run_and_grid_sizes_have_a_ceiling_checked_before_anything_allocates(
+        tmp_path, capsys, argv, shown):
+    import tracemalloc
+
+    out = tmp_path / "out"
+    tracemalloc.start()
+    try:
+        code = main([*argv, "--out", str(out)])
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1, err
+    assert shown in err, err
+    assert peak < 20 * 2**20  # MB: a list of 10^8 seeds alone would be ~4 GB
+    assert not out.exists()
+
+
+def test_parallel_quadrotors_are_checked_against_the_machines_memory(
+        tmp_path, capsys, monkeypatch):
+    import uav_track.training.config as train_config
+    from uav_track.experiments.grid import MAX_STEPS
+
+    assert MAX_STEPS == train_config.MAX_TOTAL_STEPS  # the grid's copy of the ceiling
+    train_config.check_env_sizes(250, "quadrotor", memory=4 << 30)  # 2 GB: half of 4 GB
+    train_config.check_env_sizes(10_000, "point_mass", memory=4 << 30)  # 40 MB
+    with pytest.raises(ValueError, match=r"num_envs=257: 257 quadrotor_ideal envs need about "
+                       r"2\.0 GB of memory, more than 50% of this machine's 4\.0 GB"):
+        train_config.check_env_sizes(257, "quadrotor_ideal", memory=4 << 30)
+    monkeypatch.setattr(train_config, "machine_memory", lambda: 4 << 30)
+    out = tmp_path / "run"
+    assert main(["train", "--plant", "quadrotor", "--num-envs", "400", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("400 quadrotor envs need about 3.1 GB of memory, more than 50% of "
+                        "this machine's 4.0 GB of RAM; choose fewer envs"), err
+    assert not out.exists()
+
+
 # --------------------------------------------------------------- 5. a full disk
 def tiny_train_args(out: Path, steps: int = 600) -> list[str]:
     args = ["train", "--steps", str(steps), "--out", str(out), "--no-progress",

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from uav_track.experiments.claims import format_verdicts
+from uav_track.experiments.grid import MAX_GRID_RUNS, MAX_STEPS
 from uav_track.experiments.records import RunRecord
 from uav_track.experiments.reports import compare, reproduce
 from uav_track.experiments.runners import BACKENDS
@@ -21,16 +22,22 @@ def _preset(text: str) -> str:
     return canonical("preset", text)  # the 0.1 spelling "track" still works
 
 
-def _seed_list(text: str) -> list[int]:
+def _seed_list(text: str) -> list[range]:
+    # Ranges, not lists: cmd_compare checks how many seeds they hold before expanding them.
     out = []
     for part in text.split(","):
         lo, sep, hi = part.partition("-")
         try:
-            out += list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
+            out.append(range(int(lo), int(hi if sep else lo) + 1))
         except ValueError:
             raise argparse.ArgumentTypeError(
                 f"seeds are ints, ranges or lists like 0-4 or 0,2,5; got {text!r}") from None
     return out
+
+
+def _seed_text(groups: list[list[range]]) -> list[str]:
+    return [",".join(f"{r.start}-{r.stop - 1}" if len(r) != 1 else str(r.start) for r in g)
+            for g in groups]
 
 
 def add_cli_commands(sub: argparse._SubParsersAction) -> None:
@@ -58,7 +65,7 @@ def add_cli_commands(sub: argparse._SubParsersAction) -> None:
                    metavar="ALGO", help=f"agents, from {', '.join(ALGORITHMS)} (default: all four)")
     p.add_argument("--plants", nargs="+", default=["point_mass"], choices=PLANTS,
                    metavar="PLANT", help=f"plants, from {', '.join(PLANTS)} (default: point_mass)")
-    p.add_argument("--seeds", type=_seed_list, nargs="+", default=[[0]],
+    p.add_argument("--seeds", type=_seed_list, nargs="+", default=[[range(1)]],
                    help="training seeds: ints, ranges (0-4) or lists (0,3) (default: 0)")
     p.add_argument("--steps", type=int, default=30_000,
                    help="env steps per run (default: 30000)")
@@ -132,9 +139,14 @@ def _report_failures(failed: Sequence[RunRecord]) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     _check_backend_args(args)
-    if args.steps < 1:
-        raise ValueError(f"--steps must be >= 1, got {args.steps}")
-    seeds = [s for group in args.seeds for s in group]
+    if not 1 <= args.steps <= MAX_STEPS:
+        raise ValueError(f"--steps must be in [1, {MAX_STEPS:_}], got {args.steps}")
+    ranges = [r for group in args.seeds for r in group]
+    n_seeds = sum(len(r) for r in ranges)
+    if n_seeds > MAX_GRID_RUNS:
+        raise ValueError(f"--seeds {' '.join(_seed_text(args.seeds))} gives {n_seeds} seeds, "
+                         f"more than the {MAX_GRID_RUNS} runs a grid may have")
+    seeds = [s for r in ranges for s in r]
     res = compare(args.out, args.algos, args.plants, seeds, args.steps,
                   overrides=parse_overrides(args.overrides), preset=args.preset,
                   backend=args.backend, workers=args.workers, ray_address=args.ray_address,
@@ -147,8 +159,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     _check_backend_args(args)
-    if args.budget < 1:
-        raise ValueError(f"--budget must be >= 1, got {args.budget}")
+    if not 1 <= args.budget <= MAX_STEPS:
+        raise ValueError(f"--budget must be in [1, {MAX_STEPS:_}], got {args.budget}")
+    for plant in ("point_mass", "quadrotor"):  # before reproduce lists the seeds
+        n = getattr(args, f"seeds_{plant}")
+        if n > MAX_GRID_RUNS:
+            raise ValueError(f"--seeds-{plant.replace('_', '-')} {n} is more than the "
+                             f"{MAX_GRID_RUNS} runs a grid may have")
     res = reproduce(args.out, args.budget, args.seeds_point_mass, args.seeds_quadrotor,
                     backend=args.backend, workers=args.workers, ray_address=args.ray_address,
                     preset=args.preset, docs_path=args.docs, progress=True)

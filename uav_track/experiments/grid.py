@@ -7,6 +7,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,13 @@ EVAL_POINTS = 20
 """Periodic evaluations per run by default (eval_every = total_steps // EVAL_POINTS)."""
 ACCURACY_RADIUS = 0.3
 """m: the paper's tracking accuracy r (Section 3.1); the accuracy criterion's threshold."""
+MAX_GRID_RUNS = 10_000
+"""Ceiling of a grid's trained runs (so of its seeds too): every run is a folder of >= 2 MB
+and, at the default 30k steps, minutes of CPU, so 1e4 runs are >= 20 GB and weeks on one
+core; beyond it a seed range is a typo, refused before the grid's specs are built."""
+MAX_STEPS = 10**9
+"""Ceiling of a run's total_steps: uav_track.training.config.MAX_TOTAL_STEPS (not imported:
+that module loads torch, and the grid stays light)."""
 
 _FORBIDDEN_KEYS = {
     "seed": "use the seeds of the grid", "run_dir": "each run has its own folder",
@@ -159,6 +167,13 @@ def make_grid(
     _check_names("plant", plants, PLANTS)
     if not seeds:
         raise ValueError("give at least one seed")
+    n_combos = math.prod(len(v) if isinstance(v, Sequence) else 1
+                         for v in (overrides or {}).values())
+    n_runs = len(plants) * len(algos) * len(seeds) * n_combos
+    if n_runs > MAX_GRID_RUNS:
+        raise ValueError(f"the grid has {n_runs} runs ({len(plants)} plants x {len(algos)} "
+                         f"algos x {len(seeds)} seeds x {n_combos} override combinations), "
+                         f"more than {MAX_GRID_RUNS}; give fewer seeds or values")
     for s in seeds:
         if not (isinstance(s, int) and not isinstance(s, bool) and s >= 0):
             raise ValueError(f"seeds must be ints >= 0, got {s!r}")
@@ -166,6 +181,9 @@ def make_grid(
         raise ValueError(f"repeated seeds in {list(seeds)}")
     if not (isinstance(total_steps, int) and total_steps > 0):
         raise ValueError(f"total_steps must be a positive int, got {total_steps!r}")
+    if total_steps > MAX_STEPS:
+        raise ValueError(f"total_steps={total_steps} is more than {MAX_STEPS:_} env steps; "
+                         "choose a smaller value")
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     if eval_every is None:

@@ -8,7 +8,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from uav_track.agents.config import AgentConfig, default_agent_config
+from uav_track.agents.config import (
+    MEMORY_SHARE,
+    AgentConfig,
+    default_agent_config,
+    machine_memory,
+)
 from uav_track.config_checks import check_field_types, check_known_fields
 from uav_track.envs.core import DEFAULT_FAILURE_GAMMA
 from uav_track.names import OBS_MODES, PLANTS, PRESETS, REWARDS, TASKS, canonical, check_name
@@ -100,6 +105,33 @@ class EnvConfig:
                 "plant_kwargs": kwargs}
 
 
+MAX_TOTAL_STEPS = 10**9
+"""Ceiling of TrainConfig.total_steps: the paper's runs take 3e4 steps, and 1e9 is already
+days of CPU at the fastest rate measured here (~1e4 steps/s, parallel envs) and a metrics.csv
+of millions of rows; a larger value is a typo, refused before a run that never ends."""
+MAX_NUM_ENVS = 10_000
+"""Ceiling of TrainConfig.num_envs: the env is built one env at a time, so 1e4 point masses
+already take seconds to build (and more envs per step only add to the same batch)."""
+ENV_BYTES = {"point_mass": 4 << 10, "quadrotor": 8 << 20}
+"""Memory per parallel env, measured with ``ru_maxrss`` over 1 to 200 envs and rounded up:
+~2.5 KB for the point mass, ~7 MB for every quadrotor rung (a MuJoCo model and data each)."""
+
+
+def check_env_sizes(num_envs: int, plant: str, memory: int | None = None) -> None:
+    """Refuse ``num_envs`` beyond :data:`MAX_NUM_ENVS`, or whose envs (:data:`ENV_BYTES`)
+    would take more than MEMORY_SHARE of the machine's RAM (``memory`` bytes; default: this
+    machine's), before any env is built."""
+    if num_envs > MAX_NUM_ENVS:
+        raise ValueError(f"TrainConfig.num_envs={num_envs} is more than {MAX_NUM_ENVS} "
+                         "parallel envs; choose a smaller value")
+    memory = machine_memory() if memory is None else memory
+    need = num_envs * ENV_BYTES["point_mass" if plant == "point_mass" else "quadrotor"]
+    if memory and need > MEMORY_SHARE * memory:
+        raise ValueError(f"TrainConfig.num_envs={num_envs}: {num_envs} {plant} envs need about "
+                         f"{need / 2**30:.1f} GB of memory, more than {MEMORY_SHARE:.0%} of "
+                         f"this machine's {memory / 2**30:.1f} GB of RAM; choose fewer envs")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """One training run: env, agent and the loop's own settings."""
@@ -152,6 +184,10 @@ class TrainConfig:
             value = getattr(self, name)
             if not (isinstance(value, int) and value > 0):
                 raise ValueError(f"TrainConfig.{name} must be a positive int, got {value!r}")
+        if self.total_steps > MAX_TOTAL_STEPS:
+            raise ValueError(f"TrainConfig.total_steps={self.total_steps} is more than "
+                             f"{MAX_TOTAL_STEPS:_} env steps; choose a smaller value")
+        check_env_sizes(self.num_envs, self.env.plant)
         for name in ("eval_every", "checkpoint_every"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 0):
