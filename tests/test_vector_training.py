@@ -48,6 +48,27 @@ def test_observe_batch_equals_one_observe_per_transition():
         assert torch.equal(t, batch.actor.state_dict()[name]), name
 
 
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_the_loops_trusted_path_equals_act_and_observe_batch(n):
+    # explore_env/observe_env skip the input checks for the env's own arrays: same actions,
+    # same buffer rows, same updates as the checked public methods.
+    checked, trusted = agent_pair(learning_starts=5)
+    for a in (checked, trusted):
+        a.set_num_envs(n)
+    for k in range(20):
+        o, _, r, o2, te, tr = transitions(n, seed=k)
+        obs64 = o.astype(np.float64)  # the env hands out float64
+        a1, a2 = checked.act(obs64, explore=True), trusted.explore_env(obs64)
+        np.testing.assert_array_equal(a1, a2)
+        checked.observe_batch(obs64, a1, r, o2, te, tr)
+        trusted.observe_env(obs64, a2, r, o2, te, tr)
+    assert checked.updates == trusted.updates > 0
+    for f in ("obs", "act", "rew", "next_obs", "terminated", "truncated"):
+        np.testing.assert_array_equal(getattr(checked.buffer, f), getattr(trusted.buffer, f))
+    for name, t in checked.actor.state_dict().items():
+        assert torch.equal(t, trusted.actor.state_dict()[name]), name
+
 @pytest.mark.parametrize(("n", "train_freq"), [(4, 1), (4, 2), (8, 8), (3, 5)])
 def test_update_ratio_counts_env_steps(n, train_freq):
     # 10 vector steps of n envs, learning from env step 10 on: one update per train_freq steps.
