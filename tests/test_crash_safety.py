@@ -1,8 +1,9 @@
-"""Crash safety: SIGKILL a training process at random points, then resume it.
+"""Crash safety: SIGKILL `train`, `train` with parallel envs, `demo` and `compare` at random
+points (26 kill points in all: 8 + 8 + 4 + 6), then resume them.
 
 Each kill must leave a loadable checkpoint (or none yet), keep every metrics row the
 checkpoint had seen, and the resumed run must end with exactly the uninterrupted run's
-metrics and weights.
+metrics and weights (and for `demo` and `compare` its evaluations and tables).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -53,12 +55,28 @@ def n_rows(path) -> int:
         return 0
 
 
+def group_alive(pgid: int) -> bool:
+    """Whether a live (not zombie) process of group ``pgid`` is left (Linux /proc)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat.read_text()
+        except OSError:  # it ended while we looked
+            continue
+        state, _ppid, pgrp = text[text.rindex(")") + 2:].split()[:3]
+        if int(pgrp) == pgid and state != "Z":
+            return True
+    return False
+
+
 def run_and_kill(argv, ready, delay: float) -> bool:
     """Start ``uav-track argv``; SIGKILL it ``delay`` s after ``ready()`` first holds.
 
-    Returns False if the child finished first (then there was nothing to kill).
+    Only the command's own process is killed, as a user's ``kill -9`` would; its workers
+    (compare's pool) must die with it, checked before the next command starts. Returns
+    False if the child finished first (then there was nothing to kill).
     """
-    proc = subprocess.Popen([*CLI, *argv], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([*CLI, *argv], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)  # its group: the command and its workers
     try:
         while proc.poll() is None:
             if ready():
@@ -67,6 +85,10 @@ def run_and_kill(argv, ready, delay: float) -> bool:
                     break
                 os.kill(proc.pid, signal.SIGKILL)
                 proc.wait()
+                gone = time.monotonic() + 10
+                while group_alive(proc.pid) and time.monotonic() < gone:
+                    time.sleep(0.01)
+                assert not group_alive(proc.pid), "a worker outlived its killed driver"
                 return True
             time.sleep(0.002)
     finally:
@@ -77,14 +99,16 @@ def run_and_kill(argv, ready, delay: float) -> bool:
     return False
 
 
-def check_after_kill(run_dir, ref_rows) -> None:
-    """A killed run holds a loadable checkpoint (or none yet) and every row it had seen."""
+def check_after_kill(run_dir, ref_rows=None) -> None:
+    """A killed run holds a loadable checkpoint (or none yet) and every row it had seen
+    (equal to ``ref_rows``, the unkilled run's, when they are known already)."""
     if (run_dir / "checkpoints" / "last.pt").exists():
         ckpt = load_checkpoint(run_dir)  # never torn: loads or raises
         seen = ckpt["loop"]["episode"]
         rows = seeded(read_csv(run_dir / "metrics.csv"))
         assert len(rows) >= seen, "metrics rows before the checkpoint were lost"
-        assert rows[:seen] == ref_rows[:seen]
+        if ref_rows is not None:
+            assert rows[:seen] == ref_rows[:seen]
 
 
 def assert_same_run(run_dir, ref_dir) -> None:
@@ -163,7 +187,7 @@ def demo_chain(tmp_path) -> int:
         if run_and_kill([*DEMO, "--out", str(out)], (run_dir / "config.json").exists,
                         float(delay)):
             killed += 1
-            check_after_kill(run_dir, [])
+            check_after_kill(run_dir)
     done = subprocess.run([*CLI, *DEMO, "--out", str(out)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert ref.wait() == 0, ref.stderr.read().decode()
@@ -177,11 +201,114 @@ def demo_chain(tmp_path) -> int:
     return killed
 
 
+# 2 agents x 2 seeds + the 2 reference controllers, tiny (dt 0.1: half the flights' steps):
+# ~15 s unkilled on 2 cores.
+COMPARE_SETS = ["checkpoint_every=50", "eval_every=0", "env.max_episode_steps=50", "env.dt=0.1",
+                *(f"agent.{k}={json.dumps(list(v) if isinstance(v, tuple) else v)}"
+                  for k, v in {**TINY_AGENT, "learning_starts": 100}.items())]
+COMPARE = ["compare", "--algos", "ddpg", "cddpg", "--seeds", "0-1", "--steps", "300",
+           "--workers", "2", *(a for kv in COMPARE_SETS for a in ("--set", kv))]
+
+
+def compare_specs(out):
+    from uav_track.experiments import make_grid, parse_overrides
+
+    return make_grid(out, ["ddpg", "cddpg"], ["point_mass"], [0, 1], 300,
+                     overrides=parse_overrides(COMPARE_SETS))
+
+
+def run_record(run_dir) -> dict:
+    """A run's result.json without what the wall clock or the folder's place decides."""
+    rec = json.loads((Path(run_dir) / "result.json").read_text())
+    assert rec["status"] == "ok", rec
+    rec.pop("wall_time_s")
+    rec["spec"].pop("run_dir")
+    if rec.get("config"):
+        rec["config"].pop("run_dir")
+    rec["train"] = {k: v for k, v in (rec.get("train") or {}).items()
+                    if "wall" not in k and k != "ms_per_step"}
+    return rec
+
+
+def results_table(out) -> list[dict]:
+    from uav_track.experiments import WALL_CLOCK_METRICS
+
+    return [{k: v for k, v in row.items() if not k.startswith(tuple(WALL_CLOCK_METRICS))}
+            for row in read_csv(out / "results.csv")]
+
+
+def stale_temps(out) -> list[str]:
+    from uav_track.atomic import temp_writer
+
+    return [str(p) for p in Path(out).rglob(".*") if temp_writer(p) is not None]
+
+
+def compare_chain(tmp_path, n_kills: int = 6) -> int:
+    """``n_kills`` SIGKILLs of `uav-track compare` (two workers), each rerun resuming the
+    grid: once its progress (checkpoints + finished runs, 0..10) reaches k, k strictly
+    increasing and the last 10, plus a random delay: during training, checkpoint saves,
+    evaluation flights, between runs, or in the figures and tables. Every kill leaves
+    loadable checkpoints and whole result files; the last rerun's tables, records, metrics,
+    weights and flights equal the unkilled grid's."""
+    ref = subprocess.Popen([*CLI, *COMPARE, "--out", str(tmp_path / "ref")],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    out = tmp_path / "killed"
+    specs = compare_specs(out)
+    assert len(specs) == 6
+    runs = [Path(s.run_dir) for s in specs]
+    trained = [Path(s.run_dir) for s in specs if s.trained]
+
+    def ready(k: int) -> bool:
+        started = any((d / "metrics.csv").exists() for d in trained)
+        progress = sum((d / "checkpoints" / "last.pt").exists() for d in trained) \
+            + sum((d / "result.json").exists() for d in runs)
+        return started and progress >= k
+
+    rng = np.random.default_rng(17)
+    full = len(runs) + len(trained)  # the last kill lands in the figures and tables
+    at = sorted(int(k) for k in rng.choice(full, size=n_kills - 1, replace=False)) + [full]
+    killed = 0
+    for k in at:
+        if run_and_kill([*COMPARE, "--out", str(out)], lambda k=k: ready(k),
+                        float(rng.uniform(0, 1.5))):
+            killed += 1
+            for d in trained:
+                check_after_kill(d)  # a checkpoint loads, or there is none yet
+            for d in runs:
+                if (d / "result.json").exists():
+                    run_record(d)  # whole JSON, status ok
+    done = subprocess.run([*CLI, *COMPARE, "--out", str(out)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert ref.wait() == 0, ref.stderr.read().decode()
+    ref_out = tmp_path / "ref"
+    assert results_table(out) == results_table(ref_out) and len(results_table(out)) == 4
+    for d in runs:
+        twin = ref_out / d.relative_to(out)
+        assert run_record(d) == run_record(twin), d
+        for f in sorted(twin.glob("eval/*/*/metrics.json")):
+            assert (d / f.relative_to(twin)).read_text() == f.read_text(), f
+    for d in trained:
+        assert_same_run(d, ref_out / d.relative_to(out))
+    figures = sorted(p.name for p in (ref_out / "figures").rglob("*.png"))
+    assert len(figures) >= 10 and sorted(p.name for p in (out / "figures").rglob("*.png")) \
+        == figures
+    assert stale_temps(out) == []
+    return killed
+
+
+@pytest.mark.slow
+def test_sigkill_compare_then_rerun_is_identical(tmp_path):
+    """6 kill points of `compare --workers 2`; with the 20 of the train and demo chains (next
+    test) 26 in all."""
+    assert compare_chain(tmp_path) >= 5
+
+
 @pytest.mark.slow
 def test_sigkill_train_parallel_envs_and_demo_then_resume_is_identical(tmp_path):
-    """20 kill points: 8 of `train`, 8 of `train` with two parallel envs, 4 of `demo`. The
-    three chains run side by side (their children are separate processes), so the test
-    costs about the longest chain."""
+    """20 kill points: 8 of `train`, 8 of `train` with two parallel envs, 4 of `demo` (and 6
+    of `compare` in test_sigkill_compare_then_rerun_is_identical). The three chains run
+    side by side (their children are separate processes), so the test costs about the
+    longest chain."""
     chains = {"train": lambda: train_chain(tmp_path / "one", 1, 2024),
               "train --num-envs 2": lambda: train_chain(tmp_path / "two", 2, 7),
               "demo": lambda: demo_chain(tmp_path / "demo")}
