@@ -17,7 +17,9 @@ QUADROTOR_PLANTS = PLANTS[1:]
 
 TASKS = ("catch", "track")
 # "zero_inside": the paper's reward, 0 inside the success radius, else minus the distance.
-REWARDS = ("zero_inside", "dense")
+# "precise": "dense" plus a log term whose slope at zero error is 2.5x the distance term's,
+# so the last centimetres still pay (uav_track.task.reward).
+REWARDS = ("zero_inside", "dense", "precise")
 # "state": the paper's 9-D state (p, v, p*); "error": error coordinates.
 OBS_MODES = ("state", "error")
 # "tracking": tracking-oriented training; "paper": the paper's protocol.

@@ -61,11 +61,12 @@ class TrackingEnv(gym.Env):
     ## Rewards
     ``reward="zero_inside"`` (the paper's): 0 while the distance d = |p* - p| < r, else -d (m).
     ``reward="dense"``: -d - 0.1 |v* - v| - 0.01 |action|^2, so accuracy keeps paying inside
-    r and the velocity is matched. Both are <= 0. On a failure step (leaving the box, a
-    crash) the term ``failure`` = -d / (1 - ``failure_penalty_gamma``) is added: the return of
-    staying at that distance forever, so with rewards <= 0 ending an episode early never pays
-    (an agent's own loop need not add anything). Each term is in ``info["reward_terms"]`` and
-    the terms sum exactly to the reward.
+    r and the velocity is matched. ``reward="precise"``: "dense" - 0.05 log(1 + d / 0.02 m),
+    whose slope at d = 0 is 3.5x the distance term's alone. All are <= 0. On a failure step
+    (leaving the box, a crash) the term ``failure`` = -d / (1 - ``failure_penalty_gamma``) is
+    added: the return of staying at that distance forever, so with rewards <= 0 ending an
+    episode early never pays (an agent's own loop need not add anything). Each term is in
+    ``info["reward_terms"]`` and the terms sum exactly to the reward.
 
     ## Starting State
     ``task="catch"``: the UAV starts at rest 1-4 m (``catch_distance``) from the target's
