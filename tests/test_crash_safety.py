@@ -237,10 +237,13 @@ def results_table(out) -> list[dict]:
             for row in read_csv(out / "results.csv")]
 
 
-def stale_temps(out) -> list[str]:
+def stale_temps(run_dirs) -> list[str]:
+    """Temp files of killed writers left where the training loop writes (a run folder and
+    its checkpoints/); RunLock removes them when the rerun takes the run over."""
     from uav_track.atomic import temp_writer
 
-    return [str(p) for p in Path(out).rglob(".*") if temp_writer(p) is not None]
+    return [str(p) for d in run_dirs for folder in (d, d / "checkpoints")
+            for p in folder.glob(".*") if temp_writer(p) is not None]
 
 
 def compare_chain(tmp_path, n_kills: int = 6) -> int:
@@ -292,7 +295,7 @@ def compare_chain(tmp_path, n_kills: int = 6) -> int:
     figures = sorted(p.name for p in (ref_out / "figures").rglob("*.png"))
     assert len(figures) >= 10 and sorted(p.name for p in (out / "figures").rglob("*.png")) \
         == figures
-    assert stale_temps(out) == []
+    assert stale_temps(trained) == []
     return killed
 
 
