@@ -3,8 +3,10 @@
 Trains with the library's own steps (``training.train_step``, or ``vector_train_step`` with
 ``--set num_envs=N``: explore, step, store, update) and every ``--eval-every`` env steps
 flies the deterministic policy along the paper helix; stops at the first evaluation whose
-mean composite error (t >= 5 s) is <= ``--target`` m. ``--policy actor`` judges the actor
-alone (no C-Net): the RL policy itself, not the hybrid action a compensated agent flies.
+mean composite error (t >= 5 s) is <= ``--target`` m. The default ``--policy actor`` judges
+the actor alone (no C-Net): the RL policy itself. For a compensated agent the hybrid action
+(A + beta C, with the C-Net's hand-written tutor in it) is flown beside it at every
+evaluation and its first time to the target is reported too, labelled "hybrid".
 Reports env steps and wall time, with and without the evaluation flights, per seed, as JSON
 and a table. Agent, env and training fields are set as in ``uav-track train --set``.
 
@@ -53,7 +55,7 @@ def run(algo: str, seed: int, target: float, eval_every: int, max_steps: int, ov
     obs, _ = env.reset(seed=seed)
     agent.episode_start()
     t0 = time.perf_counter()
-    eval_s, errs = 0.0, []
+    eval_s, errs, hybrid_at = 0.0, [], None
     step, next_eval = 0, eval_every
     while step < max_steps:
         obs = train_and_reset(agent, env, obs)
@@ -62,17 +64,23 @@ def run(algo: str, seed: int, target: float, eval_every: int, max_steps: int, ov
             while next_eval <= step:  # N envs may cross several evaluation points at once
                 next_eval += eval_every
             te = time.perf_counter()
-            err = (_actor_error(agent, cfg) if policy == "actor"
-                   else evaluate_on_schedule(agent, cfg, step)["pos_err_mean"])
+            actor = _actor_error(agent, cfg)
+            hybrid = (evaluate_on_schedule(agent, cfg, step)["pos_err_mean"]
+                      if agent.comp is not None else actor)
             eval_s += time.perf_counter() - te
-            errs.append((step, err))
+            if hybrid_at is None and hybrid <= target:
+                hybrid_at = {"steps": step, "wall_s": time.perf_counter() - t0 - eval_s}
+            err = actor if policy == "actor" else hybrid
+            errs.append((step, err, actor, hybrid))
             if err <= target:
                 break
     wall = time.perf_counter() - t0
     reached = bool(errs) and errs[-1][1] <= target
     return {"algo": algo, "seed": seed, "reached": reached, "steps": step,
             "updates": agent.updates, "wall_s": wall, "train_wall_s": wall - eval_s,
-            "final_err": errs[-1][1] if errs else None, "curve": errs}
+            "final_err": errs[-1][1] if errs else None, "hybrid_reached": hybrid_at,
+            "curve": [dict(zip(("steps", "err", "actor_err", "hybrid_err"), e, strict=True))
+                      for e in errs]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,8 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--eval-every", type=int, default=1000)
     p.add_argument("--max-steps", type=int, default=40_000)
-    p.add_argument("--policy", choices=("agent", "actor"), default="agent",
-                   help="judge the agent's action (default) or the actor alone (no C-Net)")
+    p.add_argument("--policy", choices=("actor", "agent"), default="actor",
+                   help="stop when the actor alone (default; no C-Net) or the agent's hybrid "
+                        "action reaches the target")
     p.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="[agent.|env.]field=value override (repeatable)")
     p.add_argument("--out", type=Path, default=None)
@@ -99,10 +108,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.algo} ({args.policy}), target {args.target} m, overrides "
           f"{args.set or 'none'}")
     print(f"{'seed':>4} {'reached':>8} {'steps':>7} {'updates':>8} {'wall s':>8} "
-          f"{'train s':>8} {'err m':>7}")
+          f"{'train s':>8} {'err m':>7} {'hybrid: steps':>14}")
     for r in rows:
         print(f"{r['seed']:>4} {str(r['reached']):>8} {r['steps']:>7} {r['updates']:>8} "
-              f"{r['wall_s']:>8.1f} {r['train_wall_s']:>8.1f} {r['final_err']:>7.3f}")
+              f"{r['wall_s']:>8.1f} {r['train_wall_s']:>8.1f} {r['final_err']:>7.3f} "
+              f"{(r['hybrid_reached'] or {}).get('steps', '-')!s:>14}")
     done = [r["wall_s"] for r in rows if r["reached"]]
     if done:
         print(f"median wall time to {args.target} m: {statistics.median(done):.1f} s "

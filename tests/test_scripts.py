@@ -41,11 +41,15 @@ def test_bench_update_times_every_path(tmp_path):
 def test_time_to_accuracy_with_parallel_envs_and_the_actor_alone(tmp_path):
     out = tmp_path / "t.json"
     res = run("time_to_accuracy.py", "--seeds", "0", "--eval-every", "200", "--max-steps",
-              "400", "--target", "100", "--policy", "actor", "--set", "num_envs=4", "--set",
+              "400", "--target", "100", "--set", "num_envs=4", "--set",
               "agent.learning_starts=100", "--set", "agent.batch_size=16", "--out", str(out))
     assert res.returncode == 0, res.stderr
     (row,) = json.loads(out.read_text())["runs"]
-    assert row["reached"] and row["steps"] == 200 and row["curve"][0][0] == 200
+    assert row["reached"] and row["steps"] == 200 and row["curve"][0]["steps"] == 200
+    # CDDPG: the hybrid action is flown beside the actor, and they differ while beta > 0.
+    first = row["curve"][0]
+    assert first["err"] == first["actor_err"] != first["hybrid_err"]
+    assert row["hybrid_reached"] == {"steps": 200, "wall_s": row["hybrid_reached"]["wall_s"]}
     bad = run("time_to_accuracy.py", "--seeds", "0", "--set", "num_envs=4", "--algo", "qac")
     assert bad.returncode == 2 and "online" in bad.stderr
 
@@ -58,3 +62,26 @@ def test_agent_sweep_refuses_a_run_folder_of_another_budget(tmp_path):
               "--obs-modes", "error", "--out", str(tmp_path))
     assert res.returncode != 0
     assert "total_steps=999" in res.stderr and "another --out" in res.stderr
+
+
+def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_references(tmp_path):
+    out, doc = tmp_path / "runs", tmp_path / "docs" / "learning.md"
+    res = run("learning_report.py", "--agents", "cddpg", "--seeds", "3", "--steps", "400",
+              "--eval-every", "200", "--out", str(out), "--doc", str(doc))
+    assert res.returncode == 0, res.stderr
+    (path,) = out.glob("precise/point_mass/cddpg/seed3.json")
+    record = json.loads(path.read_text())
+    assert [c["steps"] for c in record["curve"]] == [208, 400]  # 16 envs per vector step
+    assert set(record["flights"]) == {"actor", "hybrid"}
+    families = {f["family"] for f in record["flights"]["actor"].values()}
+    assert families == {"helix", "accelerating_helix", "training", "heldout", "steps"}
+    text = doc.read_text()
+    assert "| cddpg | 1 |" in text and "| cddpg *hybrid* | 1 |" in text
+    assert "| PD + FF |" in text and "| PID + FF |" in text
+    assert (doc.parent / "figures" / "learning_point_mass_precise.png").stat().st_size > 0
+    # Tuning seeds never reach the report.
+    again = run("learning_report.py", "--agents", "cddpg", "--seeds", "0", "--steps", "200",
+                "--eval-every", "200", "--out", str(out), "--doc", str(doc))
+    assert again.returncode == 0, again.stderr
+    assert "| cddpg | 1 |" in doc.read_text() and (out / "precise/point_mass/cddpg/seed0.json"
+                                                  ).exists()

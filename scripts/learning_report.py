@@ -1,0 +1,325 @@
+"""What the agents learn, judged on the learned policy: docs/learning.md and its figures.
+
+For each recipe x plant x agent x seed, train from scratch (the library's own loop over a
+vector env), fly the actor alone (no C-Net) on the paper helix every ``--eval-every`` env steps
+(the learning curve, against env steps and training wall time), and at the end fly the actor
+alone and the agent's hybrid action on every evaluation target:
+
+- ``helix``: the paper's 60 s helix; ``accelerating_helix``: Fig. 16's;
+- ``training``: draws of the training family (``train_family``) at seeds no run trains on;
+- ``heldout``: the three shapes of :func:`uav_track.heldout.heldout_family` that training
+  never samples (figure-eight, racetrack, conical spiral);
+- ``steps``: hover with step changes of the target.
+
+The classical references (PD + feed-forward, PID + feed-forward) and Stable-Baselines3 TD3
+and SAC with their library defaults (same env, same env-step budget) fly the same targets.
+Each run is cached as JSON under ``--out``; a rerun only trains what is missing.
+Seeds: recipes are tuned on TUNE_SEEDS; the report uses REPORT_SEEDS only.
+
+    python scripts/learning_report.py --plants point_mass --agents cddpg ddpg --sb3 td3 sac
+    python scripts/learning_report.py --report-only --doc docs/learning.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from uav_track.control import make_reference
+from uav_track.evaluation import evaluate
+from uav_track.experiments.stats import mean_ci
+from uav_track.heldout import heldout_family
+from uav_track.training import default_config, make_env, make_training_agent, train_and_reset
+from uav_track.trajectories import make_trajectory
+
+TUNE_SEEDS = (0, 1, 2)
+REPORT_SEEDS = (3, 4, 5, 6, 7)  # fixed before any tuning; never tuned on
+SETTLE = 5.0  # s excluded from every error statistic
+
+RECIPES: dict[str, dict[str, Any]] = {
+    # The 0.2 defaults: paper-rate random helices, one env, one update per env step.
+    "baseline": {},
+    # Training targets that cover the task, 16 envs, one update per 4 env steps.
+    "family": {"num_envs": 16, "env": {"trajectory": "train_family"},
+               "agent": {"train_freq": 4}},
+    # ... with the precision reward and a lower final exploration noise.
+    "precise": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "precise"},
+                "agent": {"train_freq": 4, "noise_sigma_end": 0.05}},
+}
+
+
+def eval_targets() -> list[tuple[str, str, Any]]:
+    """(family, label, trajectory) of every final evaluation flight, fixed in code."""
+    out: list[tuple[str, str, Any]] = [("helix", "helix", "helix"),
+                                       ("accelerating_helix", "accelerating_helix",
+                                        "accelerating_helix")]
+    for k in range(4):
+        seed = 100_000 + k  # training draws use the run's own env seeds (< 100 per env)
+        out.append(("training", f"train_family#{seed}",
+                    make_trajectory("train_family", np.random.default_rng(seed))))
+    out += [("heldout", name, traj) for name, traj in heldout_family()]
+    for k in range(2):
+        seed = 200_000 + k
+        out.append(("steps", f"steps#{seed}", make_trajectory("steps",
+                                                              np.random.default_rng(seed))))
+    return out
+
+
+def fly(policy, trajectory, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    res = evaluate(policy, trajectory=trajectory, seed=0, settle_time=SETTLE, **env_kwargs)
+    a = res.log["action"][:-1]
+    chatter = float(np.abs(np.diff(a, axis=0)).mean()) if len(a) > 1 else 0.0
+    return {"mean": res.metrics["pos_err_mean"], "max": res.metrics["pos_err_max"],
+            "failure": res.metrics["failure"], "chatter": chatter}
+
+
+def fly_all(policy, env_kwargs: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    return {label: {"family": fam, **fly(policy, traj, env_kwargs)}
+            for fam, label, traj in eval_targets()}
+
+
+def config_for(recipe: str, plant: str, algo: str, seed: int, steps: int):
+    r = RECIPES[recipe]
+    return default_config(algo, seed=seed, total_steps=steps, progress=False,
+                          num_envs=r.get("num_envs", 1) if algo in ("ddpg", "cddpg") else 1,
+                          env={"plant": plant, **r.get("env", {})},
+                          agent=dict(r.get("agent", {})) if algo in ("ddpg", "cddpg") else {})
+
+
+def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
+              eval_every: int) -> dict[str, Any]:
+    torch.manual_seed(seed)
+    cfg = config_for(recipe, plant, algo, seed, steps)
+    env_kwargs = cfg.env.env_kwargs()
+    env = make_env(cfg)
+    agent = make_training_agent(cfg, env)
+    obs, _ = env.reset(seed=cfg.seed)
+    curve, wall, done = [], 0.0, 0
+    while done < steps:
+        chunk = min(eval_every, steps - done)
+        t0 = time.perf_counter()
+        for _ in range(-(-chunk // cfg.num_envs)):
+            obs = train_and_reset(agent, env, obs)
+        wall += time.perf_counter() - t0
+        done = agent.steps
+        err = fly(lambda o: agent.act(o, compensate=False), "helix", env_kwargs)["mean"]
+        curve.append({"steps": done, "wall_s": wall, "actor_helix": err})
+        print(f"  {recipe}/{plant}/{algo} seed {seed}: {done} steps, {wall:.0f} s, actor "
+              f"helix {err:.4f} m", flush=True)
+    flights = {"actor": fly_all(lambda o: agent.act(o, compensate=False), env_kwargs)}
+    if agent.comp is not None:
+        flights["hybrid"] = fly_all(lambda o: agent.act(o), env_kwargs)
+    return {"recipe": recipe, "plant": plant, "agent": algo, "seed": seed, "steps": done,
+            "train_wall_s": wall, "num_envs": cfg.num_envs, "curve": curve, "flights": flights,
+            "config": cfg.to_dict()}
+
+
+def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int) -> dict[str, Any]:
+    import stable_baselines3 as sb
+
+    cfg = config_for(recipe, plant, "ddpg", seed, steps)
+    env = cfg.env.make_single()
+    t0 = time.perf_counter()
+    model = {"td3": sb.TD3, "sac": sb.SAC}[algo]("MlpPolicy", env, seed=seed, device="cpu",
+                                                 verbose=0).learn(steps)
+    wall = time.perf_counter() - t0
+    env.close()
+    policy = lambda o: model.predict(o, deterministic=True)[0]  # noqa: E731
+    return {"recipe": recipe, "plant": plant, "agent": f"sb3_{algo}", "seed": seed,
+            "steps": steps, "train_wall_s": wall, "num_envs": 1, "curve": [],
+            "flights": {"actor": fly_all(policy, cfg.env.env_kwargs())}}
+
+
+def reference_flights(plant: str) -> dict[str, Any]:
+    kw = default_config("cddpg", env={"plant": plant}).env.env_kwargs()
+    return {name: fly_all(make_reference(name, a_max=kw["a_max"], dt=kw["dt"]), kw)
+            for name in ("pd", "pid")}
+
+
+# ---------------------------------------------------------------------------- report
+FAMILIES = ("helix", "accelerating_helix", "training", "heldout", "steps")
+
+
+def family_stat(runs: list[dict], policy: str, family: str, key: str):
+    """Mean over seeds of each run's mean (over the family's targets) of ``key``; a flight
+    that failed counts as missing and is reported in the failure count."""
+    per_run, failed = [], 0
+    for r in runs:
+        fl = [f for f in r["flights"].get(policy, {}).values() if f["family"] == family]
+        if not fl:
+            continue
+        failed += sum(f["failure"] is not None for f in fl)
+        per_run.append(float(np.mean([f[key] for f in fl])))
+    return mean_ci(per_run), failed
+
+
+def ref_value(refs: dict, name: str, family: str, key: str) -> float:
+    return float(np.mean([f[key] for f in refs[name].values() if f["family"] == family]))
+
+
+def write_report(out: Path, doc: Path, figures: Path) -> None:
+    runs = [json.loads(p.read_text()) for p in sorted(out.glob("*/*/*/seed*.json"))]
+    runs = [r for r in runs if r["seed"] in REPORT_SEEDS]
+    refs = {p.parent.name: json.loads(p.read_text()) for p in out.glob("references/*/refs.json")}
+    lines = ["# What the agents learn", "",
+             "Generated by `python scripts/learning_report.py`; do not edit. Every agent row is "
+             "the **actor alone** (no C-Net, beta = 0) unless labelled *hybrid* (the action a "
+             "compensated agent flies, A + beta C). Seeds "
+             f"{', '.join(map(str, REPORT_SEEDS))} (recipes were tuned on seeds "
+             f"{', '.join(map(str, TUNE_SEEDS))} only); mean ± 95 % CI over seeds (t), n "
+             "given. Errors are the mean distance to the target after the first "
+             f"{SETTLE:g} s (m). \"fail\" counts flights that ended early (left the box); "
+             "they are left out of the means. Chatter: mean |a_k+1 - a_k| per step and axis "
+             "(normalised action).", ""]
+    lines.append("Evaluation targets (fixed in code before tuning): " + ", ".join(
+        f"`{label}`" for _, label, _ in eval_targets()) + ".")
+    lines.append("")
+    groups: dict[tuple, list] = {}
+    for r in runs:
+        groups.setdefault((r["plant"], r["recipe"]), []).append(r)
+    for (plant, recipe), rs in sorted(groups.items()):
+        lines += [f"## {plant}, recipe `{recipe}`", "",
+                  "| policy | n | steps | train s | " + " | ".join(FAMILIES) +
+                  " | chatter (helix) | fail |",
+                  "|" + "---|" * (len(FAMILIES) + 6)]
+        by_agent: dict[str, list] = {}
+        for r in rs:
+            by_agent.setdefault(r["agent"], []).append(r)
+        for agent, ars in sorted(by_agent.items()):
+            for policy in ("actor", "hybrid"):
+                if policy not in ars[0]["flights"]:
+                    continue
+                cells, fails = [], 0
+                for fam in FAMILIES:
+                    st, f = family_stat(ars, policy, fam, "mean")
+                    cells.append(st.format(3))
+                    fails += f
+                ch, _ = family_stat(ars, policy, "helix", "chatter")
+                label = agent if policy == "actor" else f"{agent} *hybrid*"
+                lines.append(f"| {label} | {len(ars)} | {ars[0]['steps']} | "
+                             f"{mean_ci(r['train_wall_s'] for r in ars).format(3)} | "
+                             + " | ".join(cells) + f" | {ch.format(2)} | {fails} |")
+        if plant in refs:
+            for name, label in (("pd", "PD + FF"), ("pid", "PID + FF")):
+                cells = [f"{ref_value(refs[plant], name, fam, 'mean'):.3g}" for fam in FAMILIES]
+                lines.append(f"| {label} | - | - | - | " + " | ".join(cells) +
+                             f" | {ref_value(refs[plant], name, 'helix', 'chatter'):.2g} | - |")
+        lines.append("")
+        fig = learning_curve_figure(rs, figures / f"learning_{plant}_{recipe}.png")
+        if fig:
+            lines += [f"![actor-alone helix error, {plant}, {recipe}]"
+                      f"({Path('figures') / fig.name})", ""]
+    lines += ["Machine: " + f"{platform.processor() or platform.machine()}, "
+              f"Python {platform.python_version()}, torch {torch.__version__}.", ""]
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text("\n".join(lines))
+    print(f"wrote {doc}")
+
+
+def learning_curve_figure(runs: list[dict], path: Path) -> Path | None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves = [r for r in runs if r["curve"]]
+    if not curves:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for agent in sorted({r["agent"] for r in curves}):
+        rs = [r for r in curves if r["agent"] == agent]
+        n = min(len(r["curve"]) for r in rs)
+        err = np.array([[c["actor_helix"] for c in r["curve"][:n]] for r in rs])
+        steps = np.array([c["steps"] for c in rs[0]["curve"][:n]])
+        wall = np.mean([[c["wall_s"] for c in r["curve"][:n]] for r in rs], axis=0)
+        stats = [mean_ci(err[:, k]) for k in range(n)]
+        mean = np.array([s.mean for s in stats])
+        half = np.array([s.ci95 or 0.0 for s in stats])
+        for ax, x in zip(axes, (steps, wall), strict=True):
+            ax.plot(x, mean, label=f"{agent} (n={len(rs)})")
+            ax.fill_between(x, np.maximum(mean - half, 1e-4), mean + half, alpha=0.2)
+    for ax, xl in zip(axes, ("env steps", "training wall time (s)"), strict=True):
+        ax.set_yscale("log")
+        ax.set_xlabel(xl)
+        ax.set_ylabel("actor-alone helix error (m)")
+        ax.grid(alpha=0.3)
+    axes[1].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def summary(out: Path, seeds: list[int]) -> None:
+    """Print the actor-alone family means of the cached runs of ``seeds`` (for tuning)."""
+    runs = [json.loads(p.read_text()) for p in sorted(out.glob("*/*/*/seed*.json"))]
+    groups: dict[tuple, list] = {}
+    for r in runs:
+        if r["seed"] in seeds:
+            groups.setdefault((r["recipe"], r["plant"], r["agent"]), []).append(r)
+    print(f"{'recipe/plant/agent':<36} {'n':>2} " + " ".join(f"{f[:9]:>16}" for f in FAMILIES))
+    for key, rs in sorted(groups.items()):
+        cells = [family_stat(rs, "actor", f, "mean")[0].format(3) for f in FAMILIES]
+        print(f"{'/'.join(key):<36} {len(rs):>2} " + " ".join(f"{c:>16}" for c in cells))
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--recipes", nargs="+", default=["precise"], choices=list(RECIPES))
+    p.add_argument("--plants", nargs="+", default=["point_mass"])
+    p.add_argument("--agents", nargs="+", default=["cddpg", "ddpg"],
+                   choices=("qac", "ddpg", "cqac", "cddpg"))
+    p.add_argument("--sb3", nargs="*", default=[], choices=("td3", "sac"))
+    p.add_argument("--seeds", type=int, nargs="+", default=list(REPORT_SEEDS))
+    p.add_argument("--steps", type=int, default=60_000, help="env steps per run")
+    p.add_argument("--eval-every", type=int, default=10_000)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--out", type=Path, default=Path("runs/learning"))
+    p.add_argument("--doc", type=Path, default=None, help="write the report here")
+    p.add_argument("--figures", type=Path, default=None, help="default: <doc dir>/figures")
+    p.add_argument("--report-only", action="store_true")
+    args = p.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    if not args.report_only:
+        for plant in args.plants:
+            ref = args.out / "references" / plant / "refs.json"
+            if not ref.exists():
+                ref.parent.mkdir(parents=True, exist_ok=True)
+                ref.write_text(json.dumps(reference_flights(plant), indent=1))
+            for recipe in args.recipes:
+                for agent in [*args.agents, *(f"sb3_{a}" for a in args.sb3)]:
+                    for seed in args.seeds:
+                        path = args.out / recipe / plant / agent / f"seed{seed}.json"
+                        if path.exists():
+                            continue
+                        print(f"{recipe}/{plant}/{agent} seed {seed}: training "
+                              f"{args.steps} steps", flush=True)
+                        run = (sb3_run(recipe, plant, agent[4:], seed, args.steps)
+                               if agent.startswith("sb3_") else
+                               train_run(recipe, plant, agent, seed, args.steps,
+                                         args.eval_every))
+                        path.parent.mkdir(parents=True, exist_ok=True)
+                        tmp = path.with_suffix(".tmp")
+                        tmp.write_text(json.dumps(run, indent=1))
+                        tmp.replace(path)
+                        h = run["flights"]["actor"]["helix"]["mean"]
+                        ho = np.mean([f["mean"] for f in run["flights"]["actor"].values()
+                                      if f["family"] == "heldout"])
+                        print(f"  done in {run['train_wall_s']:.0f} s: actor helix {h:.4f} m,"
+                              f" held-out {ho:.4f} m", flush=True)
+    summary(args.out, args.seeds)
+    if args.doc is not None:
+        write_report(args.out, args.doc, args.figures or args.doc.parent / "figures")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
