@@ -169,7 +169,8 @@ def test_td_target_bootstraps_through_truncation_only(algo):
                   terminated=torch.tensor([1.0, 0.0, 0.0]),
                   truncated=torch.tensor([0.0, 1.0, 0.0]))
     y = agent.td_target(batch, agent.beta)
-    q_next = agent.backend.next_q(batch.next_obs, agent.beta)
+    q_next = agent.backend.next_q(batch.next_obs,
+                                  agent.backend.target_action(batch.next_obs, agent.beta))
     assert y[0].item() == -1.0  # terminal: no bootstrap
     assert y[1].item() == pytest.approx(-1.0 + 0.9 * q_next[1].item())  # time limit
     assert y[2].item() == pytest.approx(-1.0 + 0.9 * q_next[2].item())

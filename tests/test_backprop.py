@@ -46,16 +46,20 @@ def make_agent(algo: str, backend: str, **overrides):
 def all_tensors(agent) -> dict[str, torch.Tensor]:
     out = {}
     nets = {"actor": agent.actor, "critic": agent.critic, "actor_t": agent.actor_target,
-            "critic_t": agent.critic_target}
+            "critic_t": agent.critic_target, "critic2": agent.critic2,
+            "critic2_t": agent.critic2_target}
     if agent.comp is not None:
         nets.update(cnet=agent.comp.cnet, cnet_t=agent.comp.cnet_target)
     for name, net in nets.items():
         if net is not None:
             out.update({f"{name}.{k}": v for k, v in net.state_dict().items()})
-    opts = {"actor_opt": agent.actor_opt, "critic_opt": agent.critic_opt}
+    opts = {"actor_opt": agent.actor_opt, "critic_opt": agent.critic_opt,
+            "critic2_opt": agent.critic2_opt}
     if agent.comp is not None:
         opts["cnet_opt"] = agent.comp.optimizer
     for name, opt in opts.items():
+        if opt is None:
+            continue
         for i, st in opt.state_dict()["state"].items():
             out.update({f"{name}.{i}.{k}": v for k, v in st.items()})
     return out
@@ -80,6 +84,22 @@ def assert_same_training(a, b, n: int = 40) -> None:
 def test_fast_backend_equals_autograd_backend_bit_for_bit(algo, variant):
     fast, ref = (make_agent(algo, b, **VARIANTS[variant]) for b in ("fast", "autograd"))
     assert (fast.backend.name, ref.backend.name) == ("fast", "autograd")
+    assert_same_training(fast, ref)
+
+
+# TD3's options (DDPG/CDDPG only; tests/test_td3_options.py tests what they do).
+TD3_VARIANTS = {"td3": {"twin_critics": True, "target_noise": 0.2, "policy_delay": 2},
+                "td3+q_gradient+clip": {"twin_critics": True, "target_noise": 0.2,
+                                        "target_noise_clip": 0.1, "policy_delay": 3,
+                                        "cnet_objective": "q_gradient", "grad_clip": 0.5}}
+
+
+@pytest.mark.parametrize("variant", list(TD3_VARIANTS))
+@pytest.mark.parametrize("algo", ["ddpg", "cddpg"])
+def test_fast_backend_equals_autograd_backend_with_td3_options(algo, variant):
+    fast, ref = (make_agent(algo, b, **TD3_VARIANTS[variant]) for b in ("fast", "autograd"))
+    assert (fast.backend.name, ref.backend.name) == ("fast", "autograd")
+    assert fast.critic2 is not None
     assert_same_training(fast, ref)
 
 

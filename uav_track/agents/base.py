@@ -12,8 +12,12 @@ The training loop drives an agent with three calls::
     agent.observe(obs, action, reward, next_obs, terminated, truncated)  # store + update
 
 Randomness: one numpy Generator (buffer sampling) and one spawned for the noise, one
-``torch.Generator`` (weight init); torch's global RNG is never used, so runs in the same
-process do not disturb each other.
+``torch.Generator`` (weight init, then ``target_noise``); torch's global RNG is never used,
+so runs in the same process do not disturb each other.
+
+TD3's options (``twin_critics``, ``target_noise``, ``policy_delay``; DDPG/CDDPG only, see
+:class:`AgentConfig`) are a second critic held here, noise in the backend's TD target, and
+the update schedule in :meth:`ActorCriticAgent.update`.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import torch
 
 from uav_track.agents.buffer import Batch, ReplayBuffer
 from uav_track.agents.compensation import Compensation, make_adam
-from uav_track.agents.config import AgentConfig
+from uav_track.agents.config import DEFAULT_OMITTED, AgentConfig
 from uav_track.agents.fast import FastUpdate, usable
 from uav_track.agents.networks import Actor, Critic, ObsScaler
 from uav_track.agents.noise import make_noise
@@ -85,7 +89,7 @@ class ActorCriticAgent:
             self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_params = list(self.actor.parameters())
         self.critic_params = list(self.critic.parameters())
-        self.target_params: list[torch.Tensor] = []  # critic' then actor', as in _after_update
+        self.target_params: list[torch.Tensor] = []  # critic', actor' (, critic2')
         if self.uses_target_networks:
             self.target_params = (list(self.critic_target.parameters())
                                   + list(self.actor_target.parameters()))
@@ -95,11 +99,29 @@ class ActorCriticAgent:
         if c.compensated:
             self.comp = Compensation(self.obs_dim, self.act_dim, c, scaler, self.torch_gen,
                                      use_target=self.uses_target_networks)
+        # TD3's second critic, drawn last so the other nets start as without it.
+        self.critic2: Critic | None = None
+        self.critic2_target: Critic | None = None
+        self.critic2_opt: torch.optim.Adam | None = None
+        self.critic2_params: list[torch.Tensor] = []
+        if c.twin_critics:
+            self.critic2 = Critic(self.obs_dim, self.act_dim, c.critic_state_hidden,
+                                  c.critic_action_hidden, c.critic_joint_hidden, scaler,
+                                  self.torch_gen)
+            self.critic2_target = copy.deepcopy(self.critic2).requires_grad_(False)
+            self.critic2_params = list(self.critic2.parameters())
+            self.critic2_opt = make_adam(self.critic2_params, c.critic_lr)
+            self.target_params += list(self.critic2_target.parameters())
+        # What each of target_params follows (Eq. 14), in the same order.
+        self.target_sources = ((self.critic_params + self.actor_params + self.critic2_params)
+                               if self.uses_target_networks else [])
         # "fast" unless this torch fails the fast path's start-up check (run once, warns once).
         use_fast = c.update_backend == "fast" and usable()
         self.backend: UpdateBackend = (FastUpdate if use_fast else AutogradUpdate)(
             c, self.actor, self.critic, self.actor_opt, self.critic_opt, self.comp,
-            self.actor_target, self.critic_target)
+            self.actor_target, self.critic_target, critic2=self.critic2,
+            critic2_opt=self.critic2_opt, critic2_target=self.critic2_target,
+            generator=self.torch_gen)
         self.noise = make_noise(c.noise, self.act_dim, c.noise_sigma, c.noise_theta,
                                 np.random.default_rng(noise_seed))
         self.buffer = ReplayBuffer(self._buffer_capacity(), self.obs_dim, self.act_dim)
@@ -265,10 +287,17 @@ class ActorCriticAgent:
         return self.backend.td_target(batch, beta)
 
     def update(self) -> dict[str, float]:
-        """One update of critic (Eq. 12/17), actor (Eq. 13/18), C-Net and target nets."""
+        """One update of critic (Eq. 12/17), actor (Eq. 13/18), C-Net and target nets.
+
+        With ``policy_delay`` d the actor (once ``actor_starts`` updates have run) and the
+        target nets move on updates d, 2d, ... only (TD3 counts from 1); ``updates`` is the
+        counter, so checkpoints resume the delay where it was."""
+        c = self.config
+        policy_turn = (self.updates + 1) % c.policy_delay == 0
         self.last_losses = self.backend.update(self._batch(), self.beta,
-                                               self.updates >= self.config.actor_starts)
-        self._after_update()
+                                               policy_turn and self.updates >= c.actor_starts)
+        if policy_turn:
+            self._after_update()
         self.updates += 1
         return self.last_losses
 
@@ -278,9 +307,13 @@ class ActorCriticAgent:
 
         The config leaves out ``update_backend``: how this process computes updates, not
         what the agent is (both backends give the same bits), so a loaded agent uses the
-        default, or what its caller's config says."""
+        default, or what its caller's config says. Options in ``DEFAULT_OMITTED`` are saved
+        only when not at their defaults (loading fills the defaults back in)."""
         config = self.config.to_dict()
         del config["update_backend"]
+        for name in DEFAULT_OMITTED:
+            if config[name] == AgentConfig.__dataclass_fields__[name].default:
+                del config[name]
         state: dict[str, Any] = {
             "config": config,
             "seed": self.seed,
@@ -298,6 +331,10 @@ class ActorCriticAgent:
         if self.uses_target_networks:
             state["actor_target"] = self.actor_target.state_dict()
             state["critic_target"] = self.critic_target.state_dict()
+        if self.critic2 is not None:
+            state["critic2"] = self.critic2.state_dict()
+            state["critic2_opt"] = copy.deepcopy(self.critic2_opt.state_dict())
+            state["critic2_target"] = self.critic2_target.state_dict()
         if self.comp is not None:
             state["comp"] = self.comp.state_dict()
         if include_buffer:
@@ -316,6 +353,9 @@ class ActorCriticAgent:
             raise ValueError(
                 f"checkpoint has (obs_dim, act_dim, obs_mode) = {theirs}, this agent {ours}"
             )
+        if ("critic2" in state) != self.config.twin_critics:
+            raise ValueError(f"checkpoint has twin_critics={'critic2' in state}, this agent "
+                             f"{self.config.twin_critics}")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.actor_opt.load_state_dict(state["actor_opt"])
@@ -323,6 +363,10 @@ class ActorCriticAgent:
         if self.uses_target_networks:
             self.actor_target.load_state_dict(state["actor_target"])
             self.critic_target.load_state_dict(state["critic_target"])
+        if self.critic2 is not None:
+            self.critic2.load_state_dict(state["critic2"])
+            self.critic2_opt.load_state_dict(state["critic2_opt"])
+            self.critic2_target.load_state_dict(state["critic2_target"])
         if self.comp is not None:
             self.comp.load_state_dict(state["comp"])
         self.set_num_envs(state.get("num_envs"))  # the noise's shape, before its state

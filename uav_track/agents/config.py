@@ -25,6 +25,11 @@ MEMORY_SHARE = 0.5
 :func:`check_sizes`): beyond it the run would swap or be killed part-way, so it is refused
 before anything is allocated."""
 
+DEFAULT_OMITTED = ("twin_critics", "target_noise", "target_noise_clip", "policy_delay")
+"""Fields a checkpoint leaves out while at their defaults (see ``ActorCriticAgent.state_dict``):
+options added after checkpoints and the seeded hashes (tests/data/seed_hashes.json) were
+stored, so an agent without them saves what it saved before they existed."""
+
 _CHOICES = {
     "algo": ALGOS,
     "obs_mode": OBS_MODES,
@@ -92,6 +97,23 @@ class AgentConfig:
     qac_window: int = 1
     """QAC only: number of newest transitions each online update uses (1 = textbook)."""
 
+    twin_critics: bool = False
+    """TD3's clipped double Q (Fujimoto et al. 2018): a second critic (and target critic);
+    the TD target uses the smaller of the two target critics, both critics regress on it,
+    the actor (and a q_gradient C-Net) ascend critic 1 only. DDPG/CDDPG only."""
+    target_noise: float = 0.0
+    """TD3's target policy smoothing: std of the Gaussian noise (normalised action units),
+    clipped to +-``target_noise_clip``, added to the target action a' in the TD target
+    before a' is clipped to [-1, 1]; drawn from the agent's seeded torch generator. 0 = off.
+    DDPG/CDDPG only."""
+    target_noise_clip: float = 0.5
+    """Bound on each component of the target-smoothing noise (TD3: 0.5)."""
+    policy_delay: int = 1
+    """TD3's delayed policy update: the actor (and a q_gradient C-Net) and the target nets
+    move on every ``policy_delay``-th critic update only (the 2nd, 4th, ... for 2, as in
+    TD3); a target_difference C-Net, a regression, still learns every update. 1 = every
+    update (DDPG). DDPG/CDDPG only."""
+
     noise: str = "gaussian"
     """Exploration noise: "ou" (the paper's Ornstein-Uhlenbeck), "gaussian" or "none"."""
     noise_sigma: float = 0.3
@@ -129,7 +151,8 @@ class AgentConfig:
 
     update_backend: str = "fast"
     """How updates are computed, with the same bits: "fast" (hand-written backward passes;
-    autograd where this torch fails the start-up check) or "autograd" (uav_track.agents.update)."""
+    autograd where this torch fails the start-up check) or "autograd" (uav_track.agents.update).
+    Both implement every option above, the TD3 ones included."""
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -140,13 +163,14 @@ class AgentConfig:
                 raise ValueError(f"AgentConfig.{name}={value!r}; choose one of {options}")
         for name in ("actor_lr", "critic_lr", "cnet_lr", "batch_size", "buffer_size",
                      "train_freq", "gradient_steps", "qac_window", "critic_joint_hidden",
-                     "noise_decay_steps", "comp_decay_steps"):
+                     "noise_decay_steps", "comp_decay_steps", "policy_delay",
+                     "target_noise_clip"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"AgentConfig.{name} must be positive, got {value!r}")
         for name in ("learning_starts", "actor_starts", "reward_scale", "grad_clip",
                      "noise_sigma", "noise_sigma_end", "noise_theta", "comp_weight_start",
-                     "comp_weight_end", "cnet_gain", "cnet_vel_gain"):
+                     "comp_weight_end", "cnet_gain", "cnet_vel_gain", "target_noise"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"AgentConfig.{name} must be >= 0, got {value!r}")
@@ -173,6 +197,12 @@ class AgentConfig:
                 "AgentConfig.comp_decay='exponential' needs comp_weight_end > 0 "
                 "(geometric decay never reaches 0); use 'linear' or set e.g. 0.01"
             )
+        td3 = [f for f, off in (("twin_critics", False), ("target_noise", 0.0),
+                                 ("policy_delay", 1)) if getattr(self, f) != off]
+        if td3 and self.algo not in ("ddpg", "cddpg"):
+            # TD3's devices act on target networks and a replay critic; QAC has neither.
+            raise ValueError(f"AgentConfig.{td3[0]} (a TD3 option) needs target networks: "
+                             f"use it with ddpg/cddpg, not the online {self.algo}")
 
         check_sizes(self)
 
@@ -202,7 +232,7 @@ def _mlp_params(widths: list[int]) -> int:
 
 
 SIZE_FIELDS = ("buffer_size", "qac_window", "batch_size", "actor_hidden", "critic_state_hidden",
-               "critic_action_hidden", "critic_joint_hidden", "cnet_hidden")
+               "critic_action_hidden", "critic_joint_hidden", "cnet_hidden", "twin_critics")
 """The fields that set how much memory an agent takes."""
 
 
@@ -213,21 +243,25 @@ def estimated_bytes(c: Any) -> dict[str, int]:
     float32 everywhere. The buffer holds capacity x (2 obs_dim + act_dim + 3) numbers
     (QAC's capacity is ``qac_window``); a network costs its parameter count x 4 bytes x 4
     (weights, gradients, Adam's two moments), x 5 with a target copy; a mini-batch holds,
-    per sample, every layer's activations forward and backward (x 3).
+    per sample, every layer's activations forward and backward (x 3). ``twin_critics``
+    counts the critic (its copies and activations) twice.
     """
     obs, act = OBS_DIMS[c.obs_mode], ACT_DIM
     online = c.algo in ("qac", "cqac")
     compensated = c.algo in COMPENSATED
     copies = 4 if online else 5
     a_out = c.critic_action_hidden[-1] if c.critic_action_hidden else act
-    params = (_mlp_params([obs, *c.actor_hidden, act])
-              + _mlp_params([obs, *c.critic_state_hidden])
+    critics = 2 if c.twin_critics else 1
+    critic = (_mlp_params([obs, *c.critic_state_hidden])
               + _mlp_params([act, *c.critic_action_hidden])
-              + _mlp_params([c.critic_state_hidden[-1] + a_out, c.critic_joint_hidden, 1])
+              + _mlp_params([c.critic_state_hidden[-1] + a_out, c.critic_joint_hidden, 1]))
+    params = (_mlp_params([obs, *c.actor_hidden, act]) + critics * critic
               + (_mlp_params([obs, *c.cnet_hidden, act]) if compensated else 0))
     row = 2 * obs + act + 3
-    width = (sum(c.actor_hidden) + sum(c.critic_state_hidden) + sum(c.critic_action_hidden)
-             + c.critic_joint_hidden + (sum(c.cnet_hidden) if compensated else 0) + row)
+    critic_width = (sum(c.critic_state_hidden) + sum(c.critic_action_hidden)
+                    + c.critic_joint_hidden)
+    width = (sum(c.actor_hidden) + critics * critic_width
+             + (sum(c.cnet_hidden) if compensated else 0) + row)
     capacity = c.qac_window if online else c.buffer_size
     batch = c.qac_window if online else c.batch_size
     return {"replay buffer": capacity * row * 4, "networks": params * 4 * copies,

@@ -9,6 +9,10 @@ Per update, on a uniformly sampled mini-batch of X transitions:
 - critic (Eq. 12/17): minimise mean (y - Q(s, a))^2 over the stored behaviour actions a.
 - actor (Eq. 13): ascend Q(s, A(s) + beta_t C(s)) with C held fixed (``actor_through_comp``).
 - target nets (Eq. 14): theta' <- eta theta + (1 - eta) theta' via ``torch._foreach_lerp_``.
+
+TD3's devices (Fujimoto et al. 2018) are opt-in AgentConfig fields, off by default:
+``twin_critics`` (y uses min(Q1', Q2')), ``target_noise`` (clipped Gaussian noise on a') and
+``policy_delay`` (actor and target nets every d-th critic update). QAC/CQAC refuse them.
 """
 
 from __future__ import annotations
@@ -27,6 +31,6 @@ class DDPGAgent(ActorCriticAgent):
         return self.buffer.sample(self.config.batch_size, self.rng)
 
     def _after_update(self) -> None:
-        soft_update(self.target_params, self.critic_params + self.actor_params, self.config.tau)
+        soft_update(self.target_params, self.target_sources, self.config.tau)
         if self.comp is not None and self.beta > 0.0:
             self.comp.update_target(self.config.tau)

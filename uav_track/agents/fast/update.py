@@ -28,6 +28,10 @@ class FastUpdate(UpdateBackend):
         self._actor_next = PolicyFns(self.actor_next)
         self._critic_next = CriticFns(self.critic_next)
         self.actor_adam, self.critic_adam = FusedAdam(self.actor_opt), FusedAdam(self.critic_opt)
+        if self.critic2 is not None:
+            self._critic2 = CriticFns(self.critic2)
+            self._critic2_next = CriticFns(self.critic2_next)
+            self.critic2_adam = FusedAdam(self.critic2_opt)
         comp = self.comp
         if comp is not None:
             self._cnet = PolicyFns(comp.cnet)
@@ -43,17 +47,25 @@ class FastUpdate(UpdateBackend):
         act = self._actor(obs)
         return act if self.comp is None else self.comp.mix(act, self._cnet, obs, beta)
 
-    def next_q(self, next_obs: Tensor, beta: float) -> Tensor:
+    def next_policy(self, next_obs: Tensor, beta: float) -> Tensor:
         act = self._actor_next(next_obs)
         if self.comp is not None:
             act = self.comp.mix(act, self._cnet_next, next_obs, beta)
-        return self._critic_next.forward(next_obs, act.clamp(-1.0, 1.0))[0]
+        return act
 
-    def critic_step(self, batch: Batch, y: Tensor) -> float:
-        q, tape = self._critic.forward(batch.obs, batch.act)
+    def next_q(self, next_obs: Tensor, act: Tensor) -> Tensor:
+        q = self._critic_next.forward(next_obs, act)[0]
+        if self.critic2 is None:
+            return q
+        return torch.minimum(q, self._critic2_next.forward(next_obs, act)[0])
+
+    def critic_step(self, batch: Batch, y: Tensor, second: bool = False) -> float:
+        fns, adam, params = ((self._critic2, self.critic2_adam, self.critic2_params) if second
+                             else (self._critic, self.critic_adam, self.critic_params))
+        q, tape = fns.forward(batch.obs, batch.act)
         loss = F.mse_loss(q, y)
-        grads, _ = self._critic.backward(tape, mse_grad(q, y), weights=True, action_grad=False)
-        self.critic_adam.step(self.critic_params, grads, self.config.grad_clip)
+        grads, _ = fns.backward(tape, mse_grad(q, y), weights=True, action_grad=False)
+        adam.step(params, grads, self.config.grad_clip)
         return float(loss)
 
     def actor_step(self, batch: Batch, beta: float) -> float:
