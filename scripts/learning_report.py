@@ -50,6 +50,14 @@ RECIPES: dict[str, dict[str, Any]] = {
     # Training targets that cover the task, 16 envs, one update per 4 env steps.
     "family": {"num_envs": 16, "env": {"trajectory": "train_family"},
                "agent": {"train_freq": 4}},
+    # ... with TD3's three devices (twin critics, target smoothing, delayed actor).
+    "td3": {"num_envs": 16, "env": {"trajectory": "train_family"},
+            "agent": {"train_freq": 4, "twin_critics": True, "target_noise": 0.2,
+                      "policy_delay": 2}},
+    # ... and slower learning rates.
+    "td3_slow": {"num_envs": 16, "env": {"trajectory": "train_family"},
+                 "agent": {"train_freq": 4, "twin_critics": True, "target_noise": 0.2,
+                           "policy_delay": 2, "actor_lr": 1e-4, "critic_lr": 5e-4}},
     # ... with the precision reward and a lower final exploration noise.
     "precise": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "precise"},
                 "agent": {"train_freq": 4, "noise_sigma_end": 0.05}},

@@ -205,6 +205,24 @@ def test_resume_refuses_an_edited_config(tmp_path):
         resume(tmp_path)
 
 
+def test_a_checkpoint_from_before_a_new_config_field_still_resumes(tmp_path):
+    # A field added since (at its default) is not a change of the run's config.
+    train(tiny("ddpg", tmp_path), stop_after=150)
+    path = tmp_path / "checkpoints" / "last.pt"
+    payload = torch.load(path, weights_only=False)
+    del payload["config"]["agent"]["twin_critics"]
+    torch.save(payload, path)
+    assert resume(tmp_path).agent.steps == 300
+    # A real difference is still named.
+    train(tiny("ddpg", tmp_path / "b"), stop_after=150)
+    path = tmp_path / "b" / "checkpoints" / "last.pt"
+    payload = torch.load(path, weights_only=False)
+    payload["config"]["agent"]["twin_critics"] = True
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match=r"differs .* in agent\.twin_critics"):
+        resume(tmp_path / "b")
+
+
 def test_an_older_checkpoint_format_names_its_version(tmp_path):
     from uav_track.training import load_checkpoint
 

@@ -257,7 +257,12 @@ def resume(run_dir: str | Path, stop_after: int | None = None) -> TrainResult:
         return train(config, stop_after=stop_after)
     with RunLock(run_dir):
         checkpoint = load_checkpoint(run_dir)
-        changed = config_differences(config.to_dict(), checkpoint["config"])
+        saved = checkpoint["config"]
+        try:  # fields added since the checkpoint was written take their defaults, as here
+            saved = TrainConfig.from_dict(saved).to_dict()
+        except (TypeError, ValueError):
+            pass  # the raw dict: its differences are named below
+        changed = config_differences(config.to_dict(), saved)
         if changed:
             raise ValueError(f"{run_dir / 'config.json'} differs from the run's checkpoint in "
                              f"{', '.join(changed)}; a run resumes with the config it started "
