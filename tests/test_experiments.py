@@ -113,12 +113,15 @@ def test_training_summary_times_and_criterion():
 
 
 def _fake_record(plant, algo, seed, steps, err, ms=1.0, budget=1000, completed=True):
+    # The actor alone flies like the hybrid here (tests/test_claims.py makes them differ).
+    flights = {plant: {"helix": {"pos_err_mean": err, "completed": completed}}}
     return {"status": "ok",
             "spec": {"algo": algo, "plant": plant, "seed": seed, "total_steps": budget,
                      "overrides": [], "run_dir": "/x", "preset": "paper", "eval_every": 50,
                      "cross_eval": False},
-            "train": {"steps_to_criterion": steps, "ms_per_step": ms},
-            "eval": {plant: {"helix": {"pos_err_mean": err, "completed": completed}}}}
+            "train": {"steps_to_criterion": steps, "ms_per_step": ms,
+                      "actor_steps_to_criterion": steps, "actor_measured": True},
+            "eval": flights, **({"eval_actor": flights} if algo.startswith("c") else {})}
 
 
 def test_claims_follow_the_documented_thresholds():
@@ -128,20 +131,24 @@ def test_claims_follow_the_documented_thresholds():
                  _fake_record("point_mass", "cddpg", seed, 200 + 10 * seed, 0.15 + 0.01 * seed),
                  _fake_record("point_mass", "qac", seed, 600, 0.30 + 0.05 * seed, ms=1.5),
                  _fake_record("point_mass", "cqac", seed, 400, 0.25 + 0.01 * seed)]
-    v = {x.claim: x for x in ex.check_claims(recs)}
-    assert v[1].reproduced  # fewer steps, as many reached, smaller error spread
-    assert not v[2].reproduced and "max/min = 1.50" in v[2].measured
+    v = {x.key: x for x in ex.check_claims(recs)}
+    assert sorted(v) == ["1", "2", "3a", "3b", "4"]
+    assert v["1"].reproduced  # fewer steps, as many reached, smaller error spread
+    assert "CQAC vs QAC: p = 0" in v["1"].significance  # no spread on either side, means differ
+    assert not v["2"].reproduced and "max/min = 1.50" in v["2"].measured
     # CDDPG vs DDPG: 210 vs 1000 (censored) = 79 %; CQAC vs QAC: 400 vs 600 = 33 % < 50 %.
-    assert not v[3].reproduced and "reduction 33%" in v[3].measured
-    assert "lower bound" in v[3].measured
+    assert not v["3a"].reproduced and "reduction 33%" in v["3a"].measured
+    assert "lower bound" in v["3a"].measured
+    assert not v["3b"].reproduced and "not measured" in v["3b"].measured  # no episodes here
     # Errors: 0.16 vs 0.35 (54 %), 0.26 vs 0.35 (26 % < 30 %).
-    assert not v[4].reproduced
+    assert not v["4"].reproduced
     # A flight that left the box counts as an infinite error, never as its short-flight mean.
     recs[0] = _fake_record("point_mass", "ddpg", 0, None, 0.01, completed=False)
     recs[1] = _fake_record("point_mass", "cddpg", 0, 200, 0.01, completed=False)
-    v = {x.claim: x for x in ex.check_claims(recs)}
-    assert not v[1].reproduced and "inf vs inf" in v[1].measured
-    assert "CDDPG vs DDPG: inf vs inf m, reduction nan%" in v[4].measured
+    v = {x.key: x for x in ex.check_claims(recs)}
+    assert not v["1"].reproduced and "inf vs inf" in v["1"].measured
+    assert "CDDPG vs DDPG: inf vs inf m, reduction nan%" in v["4"].measured
+    assert "undefined (a flight left the box)" in v["4"].significance
     rows = ex.summarize(recs)
     assert "(2/3 completed)" in ex.results_markdown(rows)
     missing = ex.check_claims([r for r in recs if r["spec"]["algo"] != "qac"])
@@ -166,7 +173,16 @@ def test_local_grid_end_to_end(local_grid):
         ("reference", "1"), ("reference-pid", "1"), ("ddpg", "2"), ("cddpg", "2")]
     md = local_grid.markdown.read_text()
     assert "Helix composite position error" in md and "(n=1)" in md and "±" in md
-    assert "**CDDPG**" in md and "flown on quadrotor" in md
+    assert "**CDDPG** (actor alone" in md and "**CDDPG** (hybrid A + βC" in md
+    assert "flown on quadrotor" in md and "point mass: actor alone" in md
+    # The compensated agent flew its actor alone as well; DDPG has no C-Net to leave out.
+    for spec in grid.specs:
+        record = json.loads((Path(spec.run_dir) / ex.RESULT_FILE).read_text())
+        assert ("eval_actor" in record) == (spec.algo == "cddpg")
+        if spec.algo == "cddpg":
+            assert set(record["eval_actor"]) == {"point_mass", "quadrotor"}
+            assert record["train"]["actor_measured"] is True
+            assert len(record["train"]["episode_bins"]) == 20
     figs = local_grid.figures["point_mass"]
     assert {p.stem for p in figs} >= {"fig07_episode_steps", "fig14_helix_error",
                                       "fig17_accel_error"}
@@ -379,14 +395,14 @@ def test_reproduce_with_a_budget_too_small_for_any_criterion(budget, seeds, tmp_
             "--seeds-quadrotor", "0", "--workers", "2"]
     assert main(argv) == 0
     out = capsys.readouterr().out
-    assert out.count("NOT REPRODUCED") == 4 and "not measured: no training episode" in out
+    assert out.count("NOT REPRODUCED") == 5 and "not measured: no training episode" in out
     page = tmp_path / "runs" / "reproduce" / "results.md"  # the default: never ./docs
     assert not (tmp_path / "docs").exists()
     md = page.read_text()
     assert "not reached (0/" in md and "(neither reached the criterion" in md
     assert (page.parent / "results.csv").exists() and (page.parent / "reproduce.json").exists()
     assert main(argv) == 0  # the rerun reads the finished runs back
-    assert capsys.readouterr().out.count("NOT REPRODUCED") == 4
+    assert capsys.readouterr().out.count("NOT REPRODUCED") == 5
 
 
 def test_reproduce_and_compare_write_where_they_are_told(tmp_path, monkeypatch):

@@ -1,5 +1,7 @@
 """The paper's figures for a grid: per plant, each agent's seeds (mean and 95 % band) and the
-reference controller overlaid."""
+reference controller overlaid. The tracking figures show CQAC's and CDDPG's flights twice,
+labelled: the actor alone (``eval_actor/``, the learned policy) and the hybrid A + beta C
+(``eval/``); QAC's and DDPG's one flight is both."""
 
 from __future__ import annotations
 
@@ -9,7 +11,8 @@ from typing import Any
 
 from uav_track.experiments import reference
 from uav_track.experiments.records import RunRecord, as_records
-from uav_track.names import PLANTS
+from uav_track.experiments.tables import ACTOR_LABEL, HYBRID_LABEL
+from uav_track.names import COMPENSATED, PLANTS
 
 
 def grid_figures(records: Sequence[RunRecord | Mapping[str, Any]], out_dir: str | Path,
@@ -30,7 +33,9 @@ def grid_figures(records: Sequence[RunRecord | Mapping[str, Any]], out_dir: str 
         for r in sorted(recs, key=lambda r: r.spec.seed):
             s = r.spec
             g = groups.setdefault((s.algo, s.tag), {"label": reference.group_label(s.algo, s.tag),
-                                                    "dirs": [], "trained": s.trained})
+                                                    "dirs": [], "trained": s.trained,
+                                                    "compensated": s.algo in COMPENSATED,
+                                                    "tag": s.tag})
             g["dirs"].append(Path(s.run_dir))
         figs: dict[str, object] = {}
         train_runs = {}
@@ -52,10 +57,16 @@ def grid_figures(records: Sequence[RunRecord | Mapping[str, Any]], out_dir: str 
                                  ("accelerating_helix", plots.accelerating_figures)):
             logs: dict[str, Any] = {}
             for g in order:
-                found = [plots.read_log(p) for d in g["dirs"]
-                         if (p := d / "eval" / plant / trajectory / "log.npz").exists()]
-                if found:  # the deterministic reference: one log, labelled without n
-                    logs[g["label"]] = found if g["trained"] else found[0]
+                # After a long override tag on a line of its own: the legend keeps its width.
+                sep = "\n" if g["tag"] else " "
+                folders = ((("eval_actor", f"{g['label']}{sep}{ACTOR_LABEL}"),
+                            ("eval", f"{g['label']}{sep}{HYBRID_LABEL}"))
+                           if g["compensated"] else (("eval", g["label"]),))
+                for folder, label in folders:
+                    found = [plots.read_log(p) for d in g["dirs"]
+                             if (p := d / folder / plant / trajectory / "log.npz").exists()]
+                    if found:  # the deterministic reference: one log, labelled without n
+                        logs[label] = found if g["trained"] else found[0]
             if logs:
                 figs.update(make(logs))
         paths[plant] = plots.save_figures(figs, out / plant, fmt=fmt)

@@ -2,8 +2,11 @@
 
 A :class:`RunRecord` holds the run's :class:`~uav_track.experiments.grid.RunSpec`, its status
 ("ok", "failed" or "missing"), its :class:`TrainSummary` (None for the reference controller)
-and its :class:`Flight` per plant and trajectory. ``to_json``/``from_json`` keep the file
-format of earlier versions, so existing run folders stay readable.
+and its :class:`Flight` per plant and trajectory: as the agent flies them (the hybrid action
+A(s) + beta C(s) of CQAC/CDDPG) and, for a compensated agent, as its actor alone flies them
+(beta = 0, the learned policy: what the claims judge). ``to_json``/``from_json`` keep the file
+format of earlier versions, so existing run folders stay readable; a compensated run of a
+version before the actor-alone numbers reads as "actor alone not measured".
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from typing import Any
 
 from uav_track import atomic
 from uav_track.experiments.grid import ACCURACY_RADIUS, RunSpec
+from uav_track.names import COMPENSATED
 
 RESULT_FILE = "result.json"
 """A finished run's record, written last: the run's completion marker."""
@@ -25,6 +29,14 @@ ERROR_FILE = "error.json"
 """A failed run's record (message and traceback); the next grid call retries the run."""
 
 STATUSES = ("ok", "failed", "missing")
+POLICIES = ("actor", "hybrid")
+"""What flew: the actor alone (beta = 0) or the agent's action A(s) + beta C(s)."""
+BETA_FADED = 0.05
+"""Compensation weight at or below which the C-Net counts as faded: the training episodes
+after it are the learned policy's (plus exploration noise), not the tutor's."""
+EPISODE_BINS = 20
+"""Training episodes are summed per 1/20 of the budget (by start step), enough to cut off the
+episodes flown before the C-Net faded without storing every episode in result.json."""
 
 
 def atomic_write_json(path: Path, data: Any) -> None:
@@ -48,13 +60,33 @@ class TrainSummary:
     steps_to_criterion: float | None
     wall_to_criterion_s: float | None
     n_evals: int
+    # Added with the actor-alone numbers; a record of an earlier version reads the defaults.
+    actor_steps_to_criterion: float | None = None
+    """The accuracy criterion on the ``actor_*`` columns of eval_metrics.csv (beta = 0)."""
+    actor_wall_to_criterion_s: float | None = None
+    actor_measured: bool = False
+    """eval_metrics.csv had the actor-alone columns (False: a run of an earlier version)."""
+    faded_step: float | None = None
+    """Env step from which every finished episode had beta <= :data:`BETA_FADED` (0 without a
+    C-Net; None: never within the budget, or no beta column)."""
+    episode_bins: tuple[tuple[int, float], ...] = ()
+    """(finished episodes, their env steps) per :data:`EPISODE_BINS`-th of the budget, by the
+    step the episode started at; () if not recorded."""
 
     def to_json(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        out = dataclasses.asdict(self)
+        out["episode_bins"] = [list(b) for b in self.episode_bins]
+        return out
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> TrainSummary:
-        return cls(**{f.name: data.get(f.name) for f in dataclasses.fields(cls)})
+        kw = {f.name: data[f.name] for f in dataclasses.fields(cls) if f.name in data}
+        for f in dataclasses.fields(cls):  # older files: the fields they predate
+            if f.name not in kw and f.default is dataclasses.MISSING:
+                kw[f.name] = None
+        kw["episode_bins"] = tuple((int(n), float(st)) for n, st in kw.get("episode_bins") or ())
+        kw["actor_measured"] = bool(kw.get("actor_measured", False))
+        return cls(**kw)
 
 
 def _wall_at_step(episodes: Sequence[Mapping[str, float]], step: float) -> float:
@@ -70,14 +102,47 @@ def _wall_at_step(episodes: Sequence[Mapping[str, float]], step: float) -> float
     return wall + (step - prev) * last / 1e3  # inside the final, unfinished episode
 
 
+def _criterion(evals: Sequence[Mapping[str, float]], prefix: str, radius: float
+               ) -> Mapping[str, float] | None:
+    return next((ev for ev in evals if ev[f"{prefix}completed"] >= 0.5
+                 and ev[f"{prefix}pos_err_mean"] < radius), None)
+
+
+def _faded_step(episodes: Sequence[Mapping[str, float]]) -> float | None:
+    if not episodes or any("beta" not in ep for ep in episodes):
+        return None
+    late = [ep["total_steps"] for ep in episodes if ep["beta"] > BETA_FADED]
+    if not late:
+        return 0.0
+    # beta only decays: after the last episode that ended above the line, every one is below.
+    return None if episodes[-1]["beta"] > BETA_FADED else float(max(late))
+
+
+def _episode_bins(episodes: Sequence[Mapping[str, float]], budget: int | None,
+                  num_envs: int) -> tuple[tuple[int, float], ...]:
+    if not budget:
+        return ()
+    bins = [[0, 0.0] for _ in range(EPISODE_BINS)]
+    for ep in episodes:
+        # total_steps counts every env's steps: an episode of k steps spans k * num_envs.
+        start = max(0.0, ep["total_steps"] - ep["steps"] * num_envs)
+        k = min(EPISODE_BINS - 1, int(start * EPISODE_BINS // budget))
+        bins[k][0] += 1
+        bins[k][1] += float(ep["steps"])
+    return tuple((n, st) for n, st in bins)
+
+
 def training_summary(episodes: Sequence[Mapping[str, float]], evals: Sequence[Mapping[str, float]],
-                     radius: float = ACCURACY_RADIUS) -> TrainSummary:
-    """Efficiency numbers of a run from its metrics.csv and eval_metrics.csv rows."""
+                     radius: float = ACCURACY_RADIUS, *, budget: int | None = None,
+                     num_envs: int = 1) -> TrainSummary:
+    """Efficiency numbers of a run from its metrics.csv and eval_metrics.csv rows; ``budget``
+    (the run's total_steps) and ``num_envs`` place the episodes in :data:`EPISODE_BINS`."""
     steps = sum(ep["steps"] for ep in episodes)
     wall = sum(ep["steps"] * ep["ms_per_step"] / 1e3 for ep in episodes)
     first = next((ep for ep in episodes if ep["success"] >= 0.5), None)
-    crit = next((ev for ev in evals
-                 if ev["completed"] >= 0.5 and ev["pos_err_mean"] < radius), None)
+    crit = _criterion(evals, "", radius)
+    actor_measured = all("actor_pos_err_mean" in ev and "actor_completed" in ev for ev in evals)
+    actor = _criterion(evals, "actor_", radius) if actor_measured else None
     return TrainSummary(
         episodes=len(episodes), episode_steps=steps, train_wall_s=wall,
         ms_per_step=1e3 * wall / steps if steps else None,
@@ -87,6 +152,11 @@ def training_summary(episodes: Sequence[Mapping[str, float]], evals: Sequence[Ma
         steps_to_criterion=None if crit is None else crit["step"],
         wall_to_criterion_s=None if crit is None else _wall_at_step(episodes, crit["step"]),
         n_evals=len(evals),
+        actor_steps_to_criterion=None if actor is None else actor["step"],
+        actor_wall_to_criterion_s=None if actor is None else
+        _wall_at_step(episodes, actor["step"]),
+        actor_measured=actor_measured, faded_step=_faded_step(episodes),
+        episode_bins=_episode_bins(episodes, budget, num_envs),
     )
 
 
@@ -133,11 +203,15 @@ class RunRecord:
     train: TrainSummary | None = None
     """None for a policy that is not trained (the reference controller) or a failed run."""
     flights: Flights = field(default_factory=dict)
+    """As the agent flies them: the hybrid A(s) + beta C(s) for CQAC/CDDPG."""
     config: dict[str, Any] | None = None
     """The run's TrainConfig as a dict (agents only)."""
     error: str | None = None
     traceback: str | None = None
     wall_time_s: float | None = None
+    actor_flights: Flights = field(default_factory=dict)
+    """A compensated agent's actor alone (beta = 0) on the same flights; {} for the others,
+    whose actor is the agent."""
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -151,8 +225,25 @@ class RunRecord:
     def name(self) -> str:
         return self.spec.name
 
-    def flight(self, plant: str, trajectory: str) -> Flight | None:
-        return self.flights.get(plant, {}).get(trajectory)
+    @property
+    def compensated(self) -> bool:
+        """Has a C-Net, so its actor alone and its hybrid action differ."""
+        return self.spec.algo in COMPENSATED
+
+    @property
+    def actor_measured(self) -> bool:
+        """The actor-alone numbers exist: no C-Net, or a record of this version."""
+        if not self.compensated:
+            return True
+        return bool(self.actor_flights) and (self.train is None or self.train.actor_measured)
+
+    def flight(self, plant: str, trajectory: str, policy: str = "hybrid") -> Flight | None:
+        """The flight as ``policy`` ("actor" alone or the agent's "hybrid" action) flew it;
+        both are the agent's flight for an agent without a C-Net (and the reference)."""
+        if policy not in POLICIES:
+            raise ValueError(f"policy {policy!r}; one of {', '.join(POLICIES)}")
+        flights = self.actor_flights if policy == "actor" and self.compensated else self.flights
+        return flights.get(plant, {}).get(trajectory)
 
     @classmethod
     def failed(cls, spec: RunSpec, e: BaseException, wall_time_s: float | None = None
@@ -167,8 +258,9 @@ class RunRecord:
             if self.config is not None:
                 out["config"] = self.config
             out["train"] = None if self.train is None else self.train.to_json()
-            out["eval"] = {plant: {traj: f.to_json() for traj, f in by_traj.items()}
-                           for plant, by_traj in self.flights.items()}
+            out["eval"] = _flights_json(self.flights)
+            if self.actor_flights:
+                out["eval_actor"] = _flights_json(self.actor_flights)
         else:
             out["error"] = self.error
             if self.traceback is not None:
@@ -183,10 +275,10 @@ class RunRecord:
         return cls(
             RunSpec.from_dict(data["spec"]), data["status"],
             train=None if train is None else TrainSummary.from_json(train),
-            flights={plant: {traj: Flight.from_json(m) for traj, m in by_traj.items()}
-                     for plant, by_traj in (data.get("eval") or {}).items()},
+            flights=_flights_from_json(data.get("eval")),
             config=data.get("config"), error=data.get("error"),
-            traceback=data.get("traceback"), wall_time_s=data.get("wall_time_s"))
+            traceback=data.get("traceback"), wall_time_s=data.get("wall_time_s"),
+            actor_flights=_flights_from_json(data.get("eval_actor")))
 
     def save(self) -> None:
         """Write result.json (and drop a stale error.json), or error.json if not ok."""
@@ -196,6 +288,16 @@ class RunRecord:
             atomic_write_json(run_dir / RESULT_FILE, self.to_json())  # last: the marker
         else:
             atomic_write_json(run_dir / ERROR_FILE, self.to_json())
+
+
+def _flights_json(flights: Flights) -> dict[str, Any]:
+    return {plant: {traj: f.to_json() for traj, f in by_traj.items()}
+            for plant, by_traj in flights.items()}
+
+
+def _flights_from_json(data: Mapping[str, Any] | None) -> Flights:
+    return {plant: {traj: Flight.from_json(m) for traj, m in by_traj.items()}
+            for plant, by_traj in (data or {}).items()}
 
 
 def as_record(record: RunRecord | Mapping[str, Any]) -> RunRecord:

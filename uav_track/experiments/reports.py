@@ -18,15 +18,18 @@ from uav_track.experiments.claims import (
     CLAIM2_MAX_COST_RATIO,
     CLAIM3_MIN_STEP_REDUCTION,
     CLAIM4_MIN_ERROR_REDUCTION,
+    CLAIM_ALPHA,
     CLAIM_TOLERANCE,
     ClaimVerdict,
     check_claims,
 )
 from uav_track.experiments.figures import grid_figures
 from uav_track.experiments.grid import ACCURACY_RADIUS, EVAL_POINTS, EVAL_SEED, RunSpec, make_grid
-from uav_track.experiments.records import atomic_write_json
+from uav_track.experiments.records import BETA_FADED, atomic_write_json
 from uav_track.experiments.runners import GridResult, run_grid
 from uav_track.experiments.tables import (
+    ACTOR_LABEL,
+    HYBRID_LABEL,
     GroupSummary,
     cross_plant_markdown,
     md_table,
@@ -90,7 +93,8 @@ class ReproduceResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "verdicts": [dataclasses.asdict(v) | {"verdict": v.verdict} for v in self.verdicts],
+            "verdicts": [dataclasses.asdict(v) | {"verdict": v.verdict, "key": v.key}
+                         for v in self.verdicts],
             "n_runs": len(self.grid.specs), "n_failed": len(self.grid.failed),
             "executed": self.grid.executed, "docs": str(self.docs),
             "wall_time_s": self.wall_time_s,
@@ -154,9 +158,11 @@ def _reproduce_markdown(rows: Sequence[GroupSummary], verdicts: Sequence[ClaimVe
                         budget: int, seeds: Mapping[str, int], preset: str, backend: str,
                         wall: float) -> str:
     claims = md_table(
-        ["claim", "plant", "verdict", "measured", "threshold"],
-        [[f"({v.claim}) {v.statement}", v.plant.replace("_", " "), f"**{v.verdict}**",
-          v.measured, v.threshold] for v in verdicts])
+        ["claim", "reading", "plant", "verdict", f"measured: {ACTOR_LABEL} (judged)",
+         f"{HYBRID_LABEL} (not judged)", "significance (Welch, actor alone)", "threshold"],
+        [[f"({v.key}) {v.statement}", v.reading, v.plant.replace("_", " "),
+          f"**{v.verdict}**", v.measured, v.hybrid or "-", v.significance or "-", v.threshold]
+         for v in verdicts])
     fig_lines = []
     for plant, paths in figs.items():
         fig_lines.append(f"### {plant.replace('_', ' ')}\n")
@@ -184,26 +190,39 @@ Deterministic Policy Gradient Algorithm for UAV Trajectory Tracking*, Machines 2
 - **First successful episode**: the first training episode with `success` = 1 in
   `metrics.csv`. Steps are env steps; time is training time only (sum of ms per step x steps,
   periodic evaluations excluded).
+- **Actor alone / hybrid**: every accuracy number is given for the **{ACTOR_LABEL}** (the
+  learned policy without the C-Net, beta = 0) and for the **{HYBRID_LABEL}** (the agent's
+  action with the C-Net's current share; early in training mostly the C-Net's hand-written PD
+  tutor). The claims are judged on the actor alone; the hybrid is shown beside, never judged.
+  QAC and DDPG have no C-Net: their one flight is the actor alone.
 - **Accuracy criterion** (the paper's r = {ACCURACY_RADIUS} m): the first periodic evaluation
   (every {max(1, budget // EVAL_POINTS)} steps: deterministic policy on the 60 s paper helix,
   eval seed {EVAL_SEED}) that completes the helix inside the box with a mean composite position
-  error below {ACCURACY_RADIUS} m after the 5 s settle time.
-- **Tracking error**: the final agent flown on the paper helix (composite, per axis, velocity)
+  error below {ACCURACY_RADIUS} m after the 5 s settle time; for the actor alone and the hybrid
+  separately (the `actor_*` columns of eval_metrics.csv).
+- **Tracking error**: the final policy flown on the paper helix (composite, per axis, velocity)
   and on the accelerating helix, after 5 s, eval seed {EVAL_SEED}; averaged over the flights
   that completed the path inside the box ("k/n completed" otherwise), since a flight cut after
   a second is measured over that second only.
-- Pairs: CDDPG is compared with DDPG and CQAC with QAC (the compensation's own effect).
+- **Steps per episode after the C-Net faded** (claim 3b, the paper's Fig. 7/9): mean length of
+  the training episodes (catch task) that started after every compensated seed's beta fell to
+  {BETA_FADED}, from 1/20 bins of the budget; the base agents over the same window.
+- Pairs: CDDPG is compared with DDPG and CQAC with QAC (the compensation's own effect); each
+  pairwise claim also needs Welch's t-test (two-sided, over seeds) to give p < {CLAIM_ALPHA} in
+  both pairs.
 
 ## Claims
 
-Thresholds, fixed as constants in `uav_track/experiments/claims.py` before any result was seen:
+Thresholds, fixed as constants in `uav_track/experiments/claims.py` before any result was seen
+(the actor-alone readings and the significance check were added with issue 15):
 
 1. {CLAIM1_RULE}.
 2. Max/min of the four agents' mean ms per step <= {CLAIM2_MAX_COST_RATIO} (wall clock inside
    each run, with the runs sharing the machine: noisy on a busy host).
-3. Reduction of the mean steps to the accuracy criterion >= {CLAIM3_MIN_STEP_REDUCTION:.0%}
+3. (a) Reduction of the mean steps to the accuracy criterion >= {CLAIM3_MIN_STEP_REDUCTION:.0%}
    (the paper's 70 % less {CLAIM_TOLERANCE:.0%} for "about"); a run that never reaches it counts
-   at the budget.
+   at the budget. (b) The same reduction of the mean steps per episode after the C-Net faded
+   (catch episodes only).
 4. Reduction of the mean final helix error >= {CLAIM4_MIN_ERROR_REDUCTION:.0%} (50 % less the
    same tolerance); a flight that left the box counts as an infinite error.
 
@@ -219,7 +238,9 @@ Each agent trained on one plant and flown on the helix on both.
 {cross_plant_markdown(grid.records)}
 ## Figures
 
-One curve per agent (mean and 95 % band over its seeds) plus the PD+FF and PID+FF references.
+One curve per agent (mean and 95 % band over its seeds) plus the PD+FF and PID+FF references;
+the flights of CQAC and CDDPG twice, "{ACTOR_LABEL}" and "{HYBRID_LABEL}". The training curves
+(Fig. 6-9) are the training episodes, flown by the hybrid action plus exploration noise.
 
 {chr(10).join(fig_lines)}
 """

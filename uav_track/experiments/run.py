@@ -1,5 +1,9 @@
 """One run of a grid: train (or fly, for a reference), evaluate, write its record.
 
+A compensated agent (CQAC, CDDPG) flies every evaluation twice: as the agent acts (the hybrid
+A(s) + beta C(s), flights in ``eval/``) and as its actor alone (beta = 0, the learned policy,
+in ``eval_actor/``), so that no accuracy figure measures the C-Net's hand-written tutor.
+
 :func:`run_one` never raises on a run's own error: the record says "failed". The backends
 (:mod:`uav_track.experiments.runners`, :mod:`uav_track.experiments.ray_backend`) call it.
 """
@@ -33,7 +37,7 @@ Done = Callable[[RunSpec, RunRecord], None]
 
 
 def _fly(policy: Any, spec: RunSpec, env_cfg: Any, plant: str, trajectory: str,
-         settle_time: float, obs_mode: str | None) -> Flight:
+         settle_time: float, obs_mode: str | None, folder: str) -> Flight:
     from uav_track.evaluation import evaluate
 
     # On another plant, only the plant_kwargs that plant takes (EnvConfig.env_kwargs).
@@ -42,20 +46,21 @@ def _fly(policy: Any, spec: RunSpec, env_cfg: Any, plant: str, trajectory: str,
         del kwargs["obs_mode"]
     res = evaluate(policy, trajectory=trajectory, seed=EVAL_SEED, settle_time=settle_time,
                    **kwargs)
-    res.save(Path(spec.run_dir) / "eval" / plant / trajectory)
+    res.save(Path(spec.run_dir) / folder / plant / trajectory)
     return Flight(res.metrics)
 
 
 def _evaluations(policy: Any, spec: RunSpec, env_cfg: Any, settle_time: float,
-                 obs_mode: str | None) -> Flights:
+                 obs_mode: str | None, folder: str = "eval") -> Flights:
     out: Flights = {spec.plant: {}}
     for trajectory in EVAL_TRAJECTORIES:
         out[spec.plant][trajectory] = _fly(policy, spec, env_cfg, spec.plant, trajectory,
-                                           settle_time, obs_mode)
+                                           settle_time, obs_mode, folder)
     for other in spec.cross_plants:
         # A failure on the other plant (e.g. its model is broken) must not lose the run.
         try:
-            flight = _fly(policy, spec, env_cfg, other, CROSS_TRAJECTORY, settle_time, obs_mode)
+            flight = _fly(policy, spec, env_cfg, other, CROSS_TRAJECTORY, settle_time, obs_mode,
+                          folder)
         except Exception as e:
             flight = Flight(error=f"{type(e).__name__}: {e}")
         out[other] = {CROSS_TRAJECTORY: flight}
@@ -77,8 +82,16 @@ def _train(spec: RunSpec) -> RunRecord:
         result = training.train(config)
     flights = _evaluations(result.agent, spec, config.env, config.eval_settle_time,
                            config.env.obs_mode)
-    return RunRecord(spec, "ok", train=training_summary(result.episodes, result.evals),
-                     flights=flights, config=config.to_dict())
+    actor_flights: Flights = {}
+    if result.agent.comp is not None:  # without a C-Net the actor alone is the agent
+        from uav_track.training.loop import ActorAlone
+
+        actor_flights = _evaluations(ActorAlone(result.agent), spec, config.env,
+                                     config.eval_settle_time, config.env.obs_mode, "eval_actor")
+    train = training_summary(result.episodes, result.evals, budget=config.total_steps,
+                             num_envs=config.num_envs)
+    return RunRecord(spec, "ok", train=train, flights=flights, config=config.to_dict(),
+                     actor_flights=actor_flights)
 
 
 def _run_one(spec: RunSpec) -> RunRecord:

@@ -1,5 +1,11 @@
 """From run records to tables: per-run numbers, mean and CI per group, markdown, CSV and the
-cross-plant table (train on one rung of the plant ladder, fly on each)."""
+cross-plant table (train on one rung of the plant ladder, fly on each).
+
+Every accuracy number comes twice: the **actor alone** (``actor_<key>``: the learned policy,
+beta = 0; what the claims judge) and the **hybrid** (``<key>``: the agent's action
+A(s) + beta C(s), which for CQAC/CDDPG includes the C-Net's hand-written PD tutor). For QAC,
+DDPG and the reference controllers the two are the same flight.
+"""
 
 from __future__ import annotations
 
@@ -14,12 +20,22 @@ from uav_track.experiments import reference
 from uav_track.experiments.grid import CROSS_TRAJECTORY
 from uav_track.experiments.records import Flight, RunRecord, as_record, as_records
 from uav_track.experiments.stats import Stat, mean_ci
-from uav_track.names import PLANTS
+from uav_track.names import COMPENSATED, PLANTS
+
+ACTOR_LABEL = "actor alone"
+HYBRID_LABEL = "hybrid A + βC"
+SAME_AS_ACTOR = "= actor (no C-Net)"
+POLICY_NOTE = (f"**{ACTOR_LABEL}**: the learned policy without the C-Net (beta = 0), the "
+               f"numbers the claims judge; **{HYBRID_LABEL}**: the agent's action with the "
+               "C-Net's share at that step (for CQAC/CDDPG early in training mostly the C-Net's "
+               "hand-written PD tutor). QAC, DDPG and the reference controllers have no C-Net: "
+               f"their one flight is in the {ACTOR_LABEL} column.")
 
 # Columns of the table: key, label, unit; the wall-clock ones are machine-, not seed-determined.
 METRICS = (
-    ("steps_to_first_success", "steps to first successful episode", "steps"),
-    ("wall_to_first_success_s", "training time to first successful episode", "s"),
+    ("steps_to_first_success", "steps to first successful training episode (A + βC + noise)",
+     "steps"),
+    ("wall_to_first_success_s", "training time to first successful training episode", "s"),
     ("steps_to_criterion", "steps to the accuracy criterion", "steps"),
     ("wall_to_criterion_s", "training time to the accuracy criterion", "s"),
     ("ms_per_step", "time per training step", "ms"),
@@ -33,16 +49,26 @@ METRICS = (
     ("accel_err", "accelerating-helix composite position error", "m"),
     ("accel_completed", "accelerating-helix flights completed (fraction)", ""),
 )
-WALL_CLOCK_METRICS = ("wall_to_first_success_s", "wall_to_criterion_s", "ms_per_step")
+POLICY_NEUTRAL = ("steps_to_first_success", "wall_to_first_success_s", "ms_per_step")
+"""Training-episode numbers: flown by whatever acts in training, one value per run."""
+ACCURACY_METRICS = tuple(k for k, _, _ in METRICS if k not in POLICY_NEUTRAL)
+"""Reported per policy: ``actor_<key>`` (actor alone) and ``<key>`` (hybrid)."""
+COLUMNS = tuple(c for k, _, _ in METRICS
+                for c in ((f"actor_{k}", k) if k in ACCURACY_METRICS else (k,)))
+"""Every per-run number, in the CSV's order."""
+WALL_CLOCK_METRICS = ("wall_to_first_success_s", "wall_to_criterion_s",
+                      "actor_wall_to_criterion_s", "ms_per_step")
 REACH_METRICS = ("steps_to_first_success", "wall_to_first_success_s", "steps_to_criterion",
-                 "wall_to_criterion_s")
+                 "wall_to_criterion_s", "actor_steps_to_criterion", "actor_wall_to_criterion_s")
 """Metrics that a run may never reach: averaged over the runs that did, shown with k/n."""
 TRAINING_METRICS = REACH_METRICS + ("ms_per_step",)
 """Metrics only a trained policy has (a table leaves the reference controller out)."""
-FLIGHT_METRICS = {"helix_err": "helix_completed", "helix_err_x": "helix_completed",
-                  "helix_err_y": "helix_completed", "helix_err_z": "helix_completed",
-                  "helix_vel_err": "helix_completed", "helix_frac_within_r": "helix_completed",
-                  "accel_err": "accel_completed"}
+_FLIGHT_FLAGS = {"helix_err": "helix_completed", "helix_err_x": "helix_completed",
+                 "helix_err_y": "helix_completed", "helix_err_z": "helix_completed",
+                 "helix_vel_err": "helix_completed", "helix_frac_within_r": "helix_completed",
+                 "accel_err": "accel_completed"}
+FLIGHT_METRICS = {f"{p}{k}": f"{p}{flag}" for p in ("actor_", "") for k, flag in
+                  _FLIGHT_FLAGS.items()}
 """Error metrics averaged over the flights that completed (a flight that left the box early is
 measured over its few seconds only, which would flatter it), each with its completion flag."""
 _FLIGHT_SOURCES = (("helix", (("helix_err", "pos_err_mean"), ("helix_err_x", "pos_err_mean_x"),
@@ -54,18 +80,30 @@ _FLIGHT_SOURCES = (("helix", (("helix_err", "pos_err_mean"), ("helix_err_x", "po
                                            ("accel_completed", "completed"))))
 
 
-def run_metrics(record: RunRecord | Mapping[str, Any]) -> dict[str, float | None]:
-    """The table's per-run numbers (None where a run has none: never reached, not trained, or
-    the flight left the box before the end, see :data:`FLIGHT_METRICS`)."""
+def run_metrics(record: RunRecord | Mapping[str, Any]) -> dict[str, Any]:
+    """The table's per-run numbers, :data:`COLUMNS` (None where a run has none: never reached,
+    not trained, not measured, or the flight left the box before the end, see
+    :data:`FLIGHT_METRICS`), plus ``actor_measured``."""
     record = as_record(record)
-    out: dict[str, float | None] = {
-        k: None if record.train is None else getattr(record.train, k) for k in TRAINING_METRICS}
-    for trajectory, sources in _FLIGHT_SOURCES:
-        flight = record.flight(record.spec.plant, trajectory) or Flight()
-        out.update((key, flight.get(src)) for key, src in sources)
+    train = record.train
+    out: dict[str, Any] = {
+        k: None if train is None else getattr(train, k)
+        for k in ("steps_to_first_success", "wall_to_first_success_s", "ms_per_step",
+                  "steps_to_criterion", "wall_to_criterion_s")}
+    for k in ("steps_to_criterion", "wall_to_criterion_s"):
+        if not record.compensated:  # no C-Net: the agent's evaluations are the actor's
+            out[f"actor_{k}"] = out[k]
+        else:
+            measured = train is not None and train.actor_measured
+            out[f"actor_{k}"] = getattr(train, f"actor_{k}") if measured else None
+    for policy, prefix in (("actor", "actor_"), ("hybrid", "")):
+        for trajectory, sources in _FLIGHT_SOURCES:
+            flight = record.flight(record.spec.plant, trajectory, policy) or Flight()
+            out.update((prefix + key, flight.get(src)) for key, src in sources)
     for key, flag in FLIGHT_METRICS.items():
         if not out[flag]:
             out[key] = None
+    out["actor_measured"] = record.actor_measured
     return out
 
 
@@ -81,10 +119,16 @@ class GroupSummary:
     stats: dict[str, Stat]
     errors: list[tuple[str, str]]
     """(run name, error message) of each run that failed or has not run."""
+    n_actor_missing: int = 0
+    """Finished runs without actor-alone numbers (compensated runs of an earlier version)."""
 
     @property
     def trained(self) -> bool:
         return reference.is_trained(self.algo)
+
+    @property
+    def compensated(self) -> bool:
+        return self.algo in COMPENSATED
 
     @property
     def label(self) -> str:
@@ -100,22 +144,34 @@ def summarize(records: Sequence[RunRecord | Mapping[str, Any]]) -> list[GroupSum
     rows = []
     for (plant, algo, tag), recs in groups.items():
         per_run = [run_metrics(r) for r in recs if r.ok]
-        stats = {k: mean_ci(m[k] for m in per_run) for k, _, _ in METRICS}
+        stats = {k: mean_ci(m[k] for m in per_run) for k in COLUMNS}
         errors = [(r.name, r.error or "") for r in recs if not r.ok]
-        rows.append(GroupSummary(plant, algo, tag, len(recs), len(per_run), stats, errors))
+        missing = sum(not m["actor_measured"] for m in per_run)
+        rows.append(GroupSummary(plant, algo, tag, len(recs), len(per_run), stats, errors,
+                                 missing))
     return rows
 
 
 def cell(row: GroupSummary, key: str) -> str:
-    """One table cell: mean ± CI, with what was reached, completed or failed."""
+    """One table cell: mean ± CI, with what was reached, completed or failed. ``key`` is one
+    of :data:`COLUMNS` (``actor_<key>``: the actor alone; ``<key>``: the hybrid)."""
     if key in TRAINING_METRICS and not row.trained:
         return "-"
+    if key in ACCURACY_METRICS and not row.compensated:
+        return SAME_AS_ACTOR if row.trained else "-"
     if row.n_ok == 0:
         return f"failed ({row.n_runs - row.n_ok})" if row.errors else "-"
+    n_ok, suffix = row.n_ok, ""
+    if key.startswith("actor_") and row.n_actor_missing:
+        # An earlier version flew only the hybrid: never stand it in for the actor.
+        if row.n_actor_missing == row.n_ok:
+            return "not measured (record predates actor-alone evaluation)"
+        n_ok -= row.n_actor_missing
+        suffix = f" [{row.n_actor_missing} not measured]"
     st = row.stats[key]
     if key in REACH_METRICS:
-        return f"{st.format()} ({st.n}/{row.n_ok} reached)" if st.n else \
-            f"not reached (0/{row.n_ok})"
+        return (f"{st.format()} ({st.n}/{n_ok} reached)" if st.n else
+                f"not reached (0/{n_ok})") + suffix
     text = st.format()
     flag = FLIGHT_METRICS.get(key)
     if flag is not None:
@@ -125,7 +181,7 @@ def cell(row: GroupSummary, key: str) -> str:
             text = f"{text} ({k}/{done.n} completed)" if k else f"left the box (0/{done.n})"
     if row.n_ok < row.n_runs:
         text += f" [{row.n_runs - row.n_ok} failed]"
-    return text
+    return text + suffix
 
 
 def md_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
@@ -139,23 +195,31 @@ def _plant_text(plant: str) -> str:
 
 
 def results_markdown(rows: Sequence[GroupSummary], heading_level: int = 3) -> str:
-    """One table per metric: agents down, plants side by side; then the failed runs."""
+    """One table per metric: agents down, plants side by side (an accuracy metric: the actor
+    alone, then the hybrid, per plant); then the failed runs."""
     plants = [p for p in PLANTS if any(r.plant == p for r in rows)]
     labels = list(dict.fromkeys((r.algo, r.tag, r.label, r.trained) for r in rows))
     by_key = {(r.plant, r.algo, r.tag): r for r in rows}
     h = "#" * heading_level
-    parts = []
+    parts = [POLICY_NOTE]
     for key, label, unit in METRICS:
+        split = key in ACCURACY_METRICS
+        columns = [(p, f"actor_{key}", f"{_plant_text(p)}: {ACTOR_LABEL}") for p in plants]
+        if split:
+            columns = [c for p, actor, text in columns for c in
+                       ((p, actor, text), (p, key, f"{_plant_text(p)}: {HYBRID_LABEL}"))]
+        else:
+            columns = [(p, key, _plant_text(p)) for p in plants]
         body = []
         for algo, tag, text, trained in labels:
             if key in TRAINING_METRICS and not trained:
                 continue
-            cells = [cell(by_key[(p, algo, tag)], key) if (p, algo, tag) in by_key else "-"
-                     for p in plants]
+            cells = [cell(by_key[(p, algo, tag)], k) if (p, algo, tag) in by_key else "-"
+                     for p, k, _ in columns]
             body.append([text] + cells)
         title = f"{label} ({unit})" if unit else label
         parts.append(f"{h} {title[0].upper()}{title[1:]}\n\n"
-                     + md_table(["agent"] + [_plant_text(p) for p in plants], body))
+                     + md_table(["agent"] + [c[2] for c in columns], body))
     failures = [(name, err) for r in rows for name, err in r.errors]
     if failures:
         body = [[f"`{name}`", err.replace("|", "\\|").replace("\n", " ")]
@@ -165,10 +229,11 @@ def results_markdown(rows: Sequence[GroupSummary], heading_level: int = 3) -> st
 
 
 def write_results_csv(rows: Sequence[GroupSummary], path: str | Path) -> Path:
-    """One row per (plant, algo, tag): counts, then mean / ci95 / n of every metric."""
+    """One row per (plant, algo, tag): counts, then mean / ci95 / n of every metric of
+    :data:`COLUMNS` (``actor_*``: the actor alone; the others, the hybrid as flown)."""
     path = Path(path)
     header = ["plant", "algo", "tag", "n_runs", "n_ok", "n_failed"]
-    for key, _, _ in METRICS:
+    for key in COLUMNS:
         header += [f"{key}_mean", f"{key}_ci95", f"{key}_n"]
     header.append("errors")
     with atomic.atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
@@ -176,7 +241,7 @@ def write_results_csv(rows: Sequence[GroupSummary], path: str | Path) -> Path:
         w.writerow(header)
         for r in rows:
             line: list[Any] = [r.plant, r.algo, r.tag, r.n_runs, r.n_ok, r.n_runs - r.n_ok]
-            for key, _, _ in METRICS:
+            for key in COLUMNS:
                 st = r.stats[key]
                 line += ["" if st.mean is None else repr(st.mean),
                          "" if st.ci95 is None else repr(st.ci95), st.n]
@@ -186,7 +251,8 @@ def write_results_csv(rows: Sequence[GroupSummary], path: str | Path) -> Path:
 
 
 def cross_plant_markdown(records: Sequence[RunRecord | Mapping[str, Any]]) -> str:
-    """Per agent, trained on (rows) x flown on (columns): the helix composite error (m).
+    """Per agent, trained on (rows) x flown on (columns): the helix composite error (m); for
+    CQAC/CDDPG one table of the actor alone and one of the hybrid.
 
     With several plants in a grid that is every rung x every rung; a one-plant grid flies its
     policies on one other plant as well.
@@ -198,15 +264,17 @@ def cross_plant_markdown(records: Sequence[RunRecord | Mapping[str, Any]]) -> st
     flown_on = [p for p in PLANTS if any(p in r.flights for r in ok)]
     parts = []
     for algo in dict.fromkeys(r.spec.algo for r in ok):
-        body = []
-        for trained in trained_on:
-            recs = [r for r in ok if r.spec.algo == algo and r.spec.plant == trained]
-            cells = [_flight_cell([f for r in recs
-                                   if (f := r.flight(flown, CROSS_TRAJECTORY)) is not None])
-                     for flown in flown_on]
-            body.append([f"trained on {_plant_text(trained)}"] + cells)
-        parts.append(f"**{algo.upper()}** (helix composite error, m)\n\n" + md_table(
-            ["", *(f"flown on {_plant_text(p)}" for p in flown_on)], body))
+        policies = ((("actor", f"{ACTOR_LABEL}, "), ("hybrid", f"{HYBRID_LABEL}, "))
+                    if algo in COMPENSATED else (("actor", "actor = agent, no C-Net; "),))
+        for policy, what in policies:
+            body = []
+            for trained in trained_on:
+                recs = [r for r in ok if r.spec.algo == algo and r.spec.plant == trained]
+                cells = [_flight_cell([f for r in recs if (f := r.flight(
+                    flown, CROSS_TRAJECTORY, policy)) is not None]) for flown in flown_on]
+                body.append([f"trained on {_plant_text(trained)}"] + cells)
+            parts.append(f"**{algo.upper()}** ({what}helix composite error, m)\n\n" + md_table(
+                ["", *(f"flown on {_plant_text(p)}" for p in flown_on)], body))
     return "\n\n".join(parts) + "\n"
 
 
@@ -230,8 +298,11 @@ def _flight_cell(flights: Sequence[Flight]) -> str:
 
 
 def summary_text(rows: Sequence[GroupSummary]) -> str:
-    """A terminal-sized table: runs ok, steps to the criterion, helix error per group."""
-    body = [[r.plant, r.label, f"{r.n_ok}/{r.n_runs}", cell(r, "steps_to_criterion"),
-             cell(r, "helix_err")] for r in rows]
-    return md_table(["plant", "agent", "ok", "steps to criterion", "helix error (m)"], body)
-
+    """A terminal-sized table: runs ok, steps to the criterion and helix error per group, each
+    for the actor alone and the hybrid."""
+    body = [[r.plant, r.label, f"{r.n_ok}/{r.n_runs}", cell(r, "actor_steps_to_criterion"),
+             cell(r, "steps_to_criterion"), cell(r, "actor_helix_err"), cell(r, "helix_err")]
+            for r in rows]
+    return md_table(["plant", "agent", "ok", f"steps to criterion, {ACTOR_LABEL}",
+                     f"steps to criterion, {HYBRID_LABEL}", f"helix error (m), {ACTOR_LABEL}",
+                     f"helix error (m), {HYBRID_LABEL}"], body)
