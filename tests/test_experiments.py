@@ -484,3 +484,19 @@ def test_grid_workers_die_with_their_driver(tmp_path):
         alive = [p for p in alive if os.path.exists(f"/proc/{p}")
                  and open(f"/proc/{p}/stat").read().split()[2] != "Z"]
     assert alive == [], f"workers {alive} outlived their driver"
+
+
+def test_a_rerun_removes_the_temp_files_a_killed_run_left(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    pid = int(dead.stdout)  # exited: its temp files are stale
+    (spec,) = ex.make_grid(tmp_path, ["qac"], ["point_mass"], [0], 50, reference=False,
+                           cross_eval=False)
+    stale = [Path(spec.run_dir) / f".result.{pid}.tmp.json",
+             Path(spec.run_dir) / "eval" / "point_mass" / "helix" / f".log.{pid}.tmp.npz"]
+    live = Path(spec.run_dir) / "eval" / f".log.{os.getppid()}.tmp.npz"  # a live writer's
+    for path in [*stale, live]:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(b"half")
+    assert ex.run_grid([spec], workers=0).records[0].status == "ok"
+    assert not any(p.exists() for p in stale) and live.exists()

@@ -72,6 +72,15 @@ def remove_stale_temps(folder: str | Path, own: bool = False) -> list[Path]:
     return removed
 
 
+def remove_stale_temps_below(folder: str | Path) -> list[Path]:
+    """:func:`remove_stale_temps` in ``folder`` and every folder below it (a run's eval/
+    flights, a report's figures/)."""
+    removed = []
+    for here, _, _ in os.walk(folder):
+        removed += remove_stale_temps(here)
+    return removed
+
+
 def fsync_dir(folder: Path) -> None:
     try:
         fd = os.open(folder, os.O_RDONLY)

@@ -72,6 +72,8 @@ def compare(
     grid = run_grid(specs, backend=backend, workers=workers, ray_address=ray_address,
                     progress=progress)
     out = Path(out_dir)
+    for folder in (out, out / "figures"):  # a killed report's half-written files
+        atomic.remove_stale_temps(folder)
     rows = summarize(grid.records)
     figs = grid_figures(grid.records, out / "figures") if figures else {}
     md = out / "results.md"
@@ -143,6 +145,8 @@ def reproduce(
     rows = summarize(grid.records)
     verdicts = check_claims(grid.records)
     docs = (Path(out_dir) / "results.md" if docs_path is None else Path(docs_path)).resolve()
+    for folder in (docs.parent, docs.parent / "figures"):
+        atomic.remove_stale_temps(folder)
     figs = grid_figures(grid.records, docs.parent / "figures")
     write_results_csv(rows, docs.with_suffix(".csv"))
     wall = time.perf_counter() - t0

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from uav_track import atomic
 from uav_track.experiments import reference
 from uav_track.experiments.grid import (
     CROSS_TRAJECTORY,
@@ -108,6 +109,7 @@ def run_one(spec: RunSpec) -> RunRecord:
     "failed", the message and the traceback).
     """
     Path(spec.run_dir).mkdir(parents=True, exist_ok=True)
+    atomic.remove_stale_temps_below(spec.run_dir)  # a killed worker's half-written files
     t0 = time.perf_counter()
     try:
         record = _run_one(spec)
