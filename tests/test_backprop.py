@@ -24,6 +24,8 @@ VARIANTS = {
                                "critic_action_hidden": (32,)},
     "no_actor_through_comp+copy+batch100": {"actor_through_comp": False,
                                             "tcnet_update": "copy", "batch_size": 100},
+    # assert_same_training runs steps 400-790: the lrs decay, then stay at the end factor.
+    "lr_schedule": {"lr_decay_steps": 600, "lr_end_factor": 0.2},
 }
 
 
@@ -91,7 +93,9 @@ def test_fast_backend_equals_autograd_backend_bit_for_bit(algo, variant):
 TD3_VARIANTS = {"td3": {"twin_critics": True, "target_noise": 0.2, "policy_delay": 2},
                 "td3+q_gradient+clip": {"twin_critics": True, "target_noise": 0.2,
                                         "target_noise_clip": 0.1, "policy_delay": 3,
-                                        "cnet_objective": "q_gradient", "grad_clip": 0.5}}
+                                        "cnet_objective": "q_gradient", "grad_clip": 0.5},
+                "td3+lr_schedule": {"twin_critics": True, "policy_delay": 2,
+                                    "lr_decay_steps": 600, "lr_end_factor": 0.2}}
 
 
 @pytest.mark.parametrize("variant", list(TD3_VARIANTS))

@@ -17,7 +17,9 @@ so runs in the same process do not disturb each other.
 
 TD3's options (``twin_critics``, ``target_noise``, ``policy_delay``; DDPG/CDDPG only, see
 :class:`AgentConfig`) are a second critic held here, noise in the backend's TD target, and
-the update schedule in :meth:`ActorCriticAgent.update`.
+the update schedule in :meth:`ActorCriticAgent.update`. The learning-rate schedule
+(``lr_decay_steps``, ``lr_end_factor``) is set there too, on every optimiser's param group,
+which both backends read at each step.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import torch
 
 from uav_track.agents.buffer import Batch, ReplayBuffer
 from uav_track.agents.compensation import Compensation, make_adam
-from uav_track.agents.config import DEFAULT_OMITTED, AgentConfig
+from uav_track.agents.config import DEFAULT_OMITTED, AgentConfig, lr_factor
 from uav_track.agents.fast import FastUpdate, usable
 from uav_track.agents.networks import Actor, Critic, ObsScaler
 from uav_track.agents.noise import make_noise
@@ -112,6 +114,13 @@ class ActorCriticAgent:
             self.critic2_params = list(self.critic2.parameters())
             self.critic2_opt = make_adam(self.critic2_params, c.critic_lr)
             self.target_params += list(self.critic2_target.parameters())
+        # Every optimiser and the configured learning rate its schedule scales.
+        self.lr_groups: list[tuple[torch.optim.Adam, float]] = [
+            (self.actor_opt, c.actor_lr), (self.critic_opt, c.critic_lr)]
+        if self.critic2_opt is not None:
+            self.lr_groups.append((self.critic2_opt, c.critic_lr))
+        if self.comp is not None:
+            self.lr_groups.append((self.comp.optimizer, c.cnet_lr))
         # What each of target_params follows (Eq. 14), in the same order.
         self.target_sources = ((self.critic_params + self.actor_params + self.critic2_params)
                                if self.uses_target_networks else [])
@@ -291,8 +300,11 @@ class ActorCriticAgent:
 
         With ``policy_delay`` d the actor (once ``actor_starts`` updates have run) and the
         target nets move on updates d, 2d, ... only (TD3 counts from 1); ``updates`` is the
-        counter, so checkpoints resume the delay where it was."""
+        counter, so checkpoints resume the delay where it was. With ``lr_decay_steps`` the
+        learning rates are first set for ``steps`` (:meth:`set_learning_rates`)."""
         c = self.config
+        if c.lr_decay_steps:  # off, the optimisers keep the lr they were built with
+            self.set_learning_rates()
         policy_turn = (self.updates + 1) % c.policy_delay == 0
         self.last_losses = self.backend.update(self._batch(), self.beta,
                                                policy_turn and self.updates >= c.actor_starts)
@@ -300,6 +312,16 @@ class ActorCriticAgent:
             self._after_update()
         self.updates += 1
         return self.last_losses
+
+    def set_learning_rates(self) -> None:
+        """Every optimiser's lr = its configured lr x ``lr_factor(config, steps)``.
+
+        A function of ``steps`` alone, so n parallel envs and a resumed run see the lrs an
+        uninterrupted one-env run would at the same env step, and nothing extra is saved."""
+        factor = lr_factor(self.config, self.steps)
+        for opt, lr in self.lr_groups:
+            for group in opt.param_groups:
+                group["lr"] = lr * factor
 
     # -- checkpoints ----------------------------------------------------------------------
     def state_dict(self, include_buffer: bool = True) -> dict[str, Any]:
@@ -374,5 +396,8 @@ class ActorCriticAgent:
         self.rng.bit_generator.state = copy.deepcopy(state["rng"])
         self.torch_gen.set_state(state["torch_gen"])
         self.steps, self.updates = int(state["steps"]), int(state["updates"])
+        # Adam's state_dict carries the lr of the checkpoint's last update; this agent's
+        # config and step count say which lr it steps with (the same bits when they agree).
+        self.set_learning_rates()
         if "buffer" in state:
             self.buffer.load_state_dict(state["buffer"])

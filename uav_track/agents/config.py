@@ -25,7 +25,8 @@ MEMORY_SHARE = 0.5
 :func:`check_sizes`): beyond it the run would swap or be killed part-way, so it is refused
 before anything is allocated."""
 
-DEFAULT_OMITTED = ("twin_critics", "target_noise", "target_noise_clip", "policy_delay")
+DEFAULT_OMITTED = ("twin_critics", "target_noise", "target_noise_clip", "policy_delay",
+                   "lr_decay_steps", "lr_end_factor")
 """Fields a checkpoint leaves out while at their defaults (see ``ActorCriticAgent.state_dict``):
 options added after checkpoints and the seeded hashes (tests/data/seed_hashes.json) were
 stored, so an agent without them saves what it saved before they existed."""
@@ -74,6 +75,14 @@ class AgentConfig:
     """Critic Adam learning rate."""
     cnet_lr: float = 1e-3
     """C-Net Adam learning rate (epsilon in Eq. 19)."""
+    lr_decay_steps: int = 0
+    """Env steps (``agent.steps``, as the noise and beta schedules count) over which every
+    learning rate (actor, critic, critic 2, C-Net) decays linearly from its value to
+    ``lr_end_factor`` x its value, and stays there; 0 keeps them constant (see
+    :func:`lr_factor`)."""
+    lr_end_factor: float = 1.0
+    """Share of each learning rate left after ``lr_decay_steps``, in (0, 1]; 1 (or
+    ``lr_decay_steps`` 0) is no schedule."""
     gamma: float = 0.95
     """Discount factor (Eq. 11)."""
     tau: float = 0.005
@@ -170,12 +179,16 @@ class AgentConfig:
                 raise ValueError(f"AgentConfig.{name} must be positive, got {value!r}")
         for name in ("learning_starts", "actor_starts", "reward_scale", "grad_clip",
                      "noise_sigma", "noise_sigma_end", "noise_theta", "comp_weight_start",
-                     "comp_weight_end", "cnet_gain", "cnet_vel_gain", "target_noise"):
+                     "comp_weight_end", "cnet_gain", "cnet_vel_gain", "target_noise",
+                     "lr_decay_steps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"AgentConfig.{name} must be >= 0, got {value!r}")
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"AgentConfig.gamma must lie in [0, 1], got {self.gamma!r}")
+        if not 0.0 < self.lr_end_factor <= 1.0:
+            raise ValueError("AgentConfig.lr_end_factor must lie in (0, 1] (a share of each "
+                             f"learning rate), got {self.lr_end_factor!r}")
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"AgentConfig.tau (eta) must lie in (0, 1], got {self.tau!r}")
         for name in ("actor_hidden", "critic_state_hidden", "critic_action_hidden",
@@ -217,6 +230,19 @@ class AgentConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AgentConfig:
         return cls(**check_known_fields(cls, data))
+
+
+def lr_factor(config: AgentConfig, steps: int) -> float:
+    """The share of each configured learning rate in use after ``steps`` env steps: 1 at
+    step 0, linear to ``lr_end_factor`` at ``lr_decay_steps``, then constant.
+
+    Exactly 1.0 when off and exactly ``lr_end_factor`` at the end (no rounding of
+    1 - (1 - f)), so "off" and "reached the end" are the configured bits."""
+    if config.lr_decay_steps == 0 or steps <= 0:
+        return 1.0
+    if steps >= config.lr_decay_steps:
+        return config.lr_end_factor
+    return 1.0 - (1.0 - config.lr_end_factor) * (steps / config.lr_decay_steps)
 
 
 def machine_memory() -> int | None:

@@ -57,6 +57,8 @@ class FusedAdam:
                                [st[p]["step"] for p in params])
             return
         exp_avgs, exp_avg_sqs, steps = self._state
+        # lr is read from the param group at every step, as Adam.step() does: the agent's
+        # learning-rate schedule (ActorCriticAgent.set_learning_rates) sets it there.
         beta1, beta2 = group["betas"]
         kernels.foreach_add_(steps, self._ones)
         kernels.fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps,
