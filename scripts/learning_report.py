@@ -56,6 +56,9 @@ RECIPES: dict[str, dict[str, Any]] = {
     # ... with a longer horizon (gamma 0.98: 1 s -> 2.5 s at dt 0.05 s).
     "family_g98": {"num_envs": 16, "env": {"trajectory": "train_family"},
                    "agent": {"train_freq": 4, "gamma": 0.98}},
+    # ... with every learning rate decaying linearly to a tenth over 200k env steps.
+    "family_lr": {"num_envs": 16, "env": {"trajectory": "train_family"},
+                  "agent": {"train_freq": 4, "lr_decay_steps": 200_000, "lr_end_factor": 0.1}},
     # ... with TD3's three devices (twin critics, target smoothing, delayed actor).
     "td3": {"num_envs": 16, "env": {"trajectory": "train_family"},
             "agent": {"train_freq": 4, "twin_critics": True, "target_noise": 0.2,
