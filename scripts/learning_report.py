@@ -182,6 +182,75 @@ def ref_value(refs: dict, name: str, family: str, key: str) -> float:
     return float(np.mean([f[key] for f in refs[name].values() if f["family"] == family]))
 
 
+def first_reach(run: dict, threshold: float) -> dict | None:
+    """The first curve point whose actor-alone helix error is <= ``threshold`` m."""
+    return next((c for c in run["curve"] if c["actor_helix"] <= threshold), None)
+
+
+def reach_cell(rs: list[dict], threshold: float) -> str:
+    hits = [first_reach(r, threshold) for r in rs if r["curve"]]
+    got = sorted(h["wall_s"] for h in hits if h is not None)
+    if not got:
+        return f"not reached (0/{len(hits)})"
+    # Median over all seeds, a seed that never got there counting as slowest.
+    med = (sorted(got + [float("inf")] * (len(hits) - len(got)))[(len(hits) - 1) // 2])
+    return (f"{med:.0f} s median ({len(got)}/{len(hits)} reached)" if med != float("inf")
+            else f"median not reached ({len(got)}/{len(hits)} reached)")
+
+
+def goals_section(runs: list[dict], refs: dict) -> list[str]:
+    """Issue 14's goals, each with its measured figure and verdict (actor alone)."""
+    def helix(rs, fam="helix"):
+        return family_stat(rs, "actor", fam, "mean")[0]
+
+    by = {}
+    for r in runs:
+        by.setdefault((r["plant"], r["agent"]), []).append(r)
+    rows = []
+
+    def add(goal, measured, ok):
+        rows.append(f"| {goal} | {measured} | {'met' if ok else 'not met'} |")
+
+    for agent, bound in (("cddpg", 0.02), ("ddpg", 0.05)):
+        rs = by.get(("point_mass", agent))
+        if rs:
+            st, ho = helix(rs), helix(rs, "heldout")
+            add(f"point mass, paper helix: {agent} <= {bound} m", f"{st.format(3)} (n={st.n})",
+                st.mean is not None and st.mean <= bound)
+            add(f"point mass: {agent} held-out within 3x its helix error",
+                f"{ho.format(3)} vs {st.format(3)}",
+                None not in (st.mean, ho.mean) and ho.mean <= 3 * st.mean)
+            ref = ref_value(refs["point_mass"], "pd", "helix", "chatter") if "point_mass" in refs \
+                else None
+            ch = family_stat(rs, "actor", "helix", "chatter")[0]
+            if ref is not None and ch.mean is not None:
+                add(f"point mass: {agent} chatter <= 2x PD + FF's ({ref:.3g})", ch.format(3),
+                    ch.mean <= 2 * ref)
+    rs = by.get(("point_mass", "cddpg"))
+    if rs:
+        cell = reach_cell(rs, 0.05)
+        add("point mass: cddpg actor <= 0.05 m on the helix within 30 s wall (median)", cell,
+            cell.endswith(")") and "median (" not in cell and not cell.startswith("not")
+            and "median not" not in cell and float(cell.split(" s ")[0]) <= 30)
+    rs = by.get(("quadrotor_mismatch", "cddpg"))
+    if rs and "quadrotor_mismatch" in refs:
+        for fam in ("helix", "heldout"):
+            st, pd = helix(rs, fam), ref_value(refs["quadrotor_mismatch"], "pd", fam, "mean")
+            pid = ref_value(refs["quadrotor_mismatch"], "pid", fam, "mean")
+            add(f"quadrotor_mismatch, {fam}: cddpg below PD + FF ({pd:.3g} m; PID + FF "
+                f"{pid:.3g} m)", f"{st.format(3)} (n={st.n})",
+                st.mean is not None and st.mean < pd)
+        pd = ref_value(refs["quadrotor_mismatch"], "pd", "helix", "mean")
+        cell = reach_cell(rs, pd)
+        add("quadrotor_mismatch: cddpg actor below PD + FF on the helix within 10 min",
+            cell, not cell.startswith(("not", "median not")) and
+            float(cell.split(" s ")[0]) <= 600)
+    if not rows:
+        return []
+    return ["## Goals (issue 14), judged on the actor alone", "",
+            "| goal | measured | verdict |", "|---|---|---|", *rows, ""]
+
+
 def tuning_section(runs: list[dict]) -> list[str]:
     """The recipes tried on the tuning seeds: the evidence each recipe choice rests on."""
     runs = [r for r in runs if r["seed"] in TUNE_SEEDS]
@@ -218,7 +287,9 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
              "given. Errors are the mean distance to the target after the first "
              f"{SETTLE:g} s (m). \"fail\" counts flights that ended early (left the box); "
              "they are left out of the means. Chatter: mean |a_k+1 - a_k| per step and axis "
-             "(normalised action).", ""]
+             "(normalised action). Where beta has reached 0 by the end of training (the "
+             "default decay ends at 20k steps), the final hybrid is the actor and its row "
+             "repeats the actor's.", ""]
     lines.append("Evaluation targets (fixed in code before tuning): " + ", ".join(
         f"`{label}`" for _, label, _ in eval_targets()) + ".")
     lines.append("")
@@ -253,10 +324,26 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
                 lines.append(f"| {label} | - | - | - | " + " | ".join(cells) +
                              f" | {ref_value(refs[plant], name, 'helix', 'chatter'):.2g} | - |")
         lines.append("")
+        threshold = (0.05 if plant == "point_mass" else
+                     ref_value(refs[plant], "pd", "helix", "mean") if plant in refs else None)
+        if threshold is not None:
+            lines += [f"Time to an actor-alone helix error <= {threshold:.3g} m (first "
+                      f"evaluation there, training wall time), and the best and last "
+                      f"evaluation along the curve:", "",
+                      "| agent | time to it | best on the curve | last |", "|---|---|---|---|"]
+            for agent, ars in sorted(by_agent.items()):
+                if not ars[0]["curve"]:
+                    continue
+                best = mean_ci(min(c["actor_helix"] for c in r["curve"]) for r in ars)
+                last = mean_ci(r["curve"][-1]["actor_helix"] for r in ars)
+                lines.append(f"| {agent} | {reach_cell(ars, threshold)} | {best.format(3)} | "
+                             f"{last.format(3)} |")
+            lines.append("")
         fig = learning_curve_figure(rs, figures / f"learning_{plant}_{recipe}.png")
         if fig:
             lines += [f"![actor-alone helix error, {plant}, {recipe}]"
                       f"({Path('figures') / fig.name})", ""]
+    lines[len(lines):len(lines)] = goals_section(runs, refs)
     lines += tuning_section(every)
     lines += ["Machine: " + f"{platform.processor() or platform.machine()}, "
               f"Python {platform.python_version()}, torch {torch.__version__}.", ""]
@@ -270,6 +357,7 @@ def learning_curve_figure(runs: list[dict], path: Path) -> Path | None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker  # noqa: F401  (matplotlib.ticker.FuncFormatter below)
 
     curves = [r for r in runs if r["curve"]]
     if not curves:
@@ -287,6 +375,8 @@ def learning_curve_figure(runs: list[dict], path: Path) -> Path | None:
         for ax, x in zip(axes, (steps, wall), strict=True):
             ax.plot(x, mean, label=f"{agent} (n={len(rs)})")
             ax.fill_between(x, np.maximum(mean - half, 1e-4), mean + half, alpha=0.2)
+    axes[0].xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(
+        lambda x, _: f"{x / 1000:.0f}k"))
     for ax, xl in zip(axes, ("env steps", "training wall time (s)"), strict=True):
         ax.set_yscale("log")
         ax.set_xlabel(xl)
