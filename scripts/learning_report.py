@@ -407,7 +407,7 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--recipes", nargs="+", default=["precise"], choices=list(RECIPES))
     p.add_argument("--plants", nargs="+", default=["point_mass"])
-    p.add_argument("--agents", nargs="+", default=["cddpg", "ddpg"],
+    p.add_argument("--agents", nargs="*", default=["cddpg", "ddpg"],
                    choices=("qac", "ddpg", "cqac", "cddpg"))
     p.add_argument("--sb3", nargs="*", default=[], choices=("td3", "sac"))
     p.add_argument("--seeds", type=int, nargs="+", default=list(REPORT_SEEDS))
