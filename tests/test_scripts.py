@@ -85,3 +85,12 @@ def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_refere
     assert again.returncode == 0, again.stderr
     assert "| cddpg | 1 |" in doc.read_text() and (out / "precise/point_mass/cddpg/seed0.json"
                                                   ).exists()
+
+
+def test_bench_loop_times_the_loop_without_updates(tmp_path):
+    out = tmp_path / "loop.json"
+    res = run("bench_loop.py", "--steps", "50", "--repeats", "2", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    data = json.loads(out.read_text())
+    assert len(data["runs_us"]) == 2 and data["us_per_env_step"] > 0
+    assert "us per env step" in res.stdout
