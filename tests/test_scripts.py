@@ -94,3 +94,12 @@ def test_bench_loop_times_the_loop_without_updates(tmp_path):
     data = json.loads(out.read_text())
     assert len(data["runs_us"]) == 2 and data["us_per_env_step"] > 0
     assert "us per env step" in res.stdout
+
+
+def test_actor_bias_probes_bias_and_gain_per_axis(tmp_path):
+    out = tmp_path / "bias.json"
+    res = run("actor_bias.py", "--steps", "200", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    data = json.loads(out.read_text())
+    assert len(data["bias_abs"]) == len(data["gain_per_m"]) == 3
+    assert all(b >= 0 for b in data["bias_abs"]) and data["helix"]["mean"] > 0
