@@ -25,3 +25,28 @@ def strict_checker():
 TINY_AGENT = {"actor_hidden": (16, 16, 16), "critic_state_hidden": (16, 16),
               "critic_joint_hidden": 16, "cnet_hidden": (16, 16, 16), "batch_size": 16,
               "learning_starts": 50, "comp_decay_steps": 200, "noise_decay_steps": 200}
+
+
+SMALL_AGENT = {"actor_hidden": (16, 16), "critic_state_hidden": (16,), "critic_joint_hidden": 16,
+               "cnet_hidden": (16,), "batch_size": 32, "actor_starts": 3, "learning_starts": 1,
+               "comp_decay_steps": 420}
+"""Agents small enough for bit tests of many updates (beta fades to 0 at step 420)."""
+
+
+def agent_with_data(algo: str, backend: str = "fast", *, seed: int, transitions: int,
+                    data_seed: int, **overrides):
+    """A SMALL_AGENT over ``transitions`` random transitions drawn with ``data_seed``."""
+    import numpy as np
+
+    from uav_track.agents import default_agent_config, make_agent
+    from uav_track.envs import TrackingEnv
+
+    env = TrackingEnv(obs_mode="error")
+    cfg = default_agent_config(algo, update_backend=backend, **{**SMALL_AGENT, **overrides})
+    agent = make_agent(algo, env.observation_space, env.action_space, cfg, seed=seed)
+    rng = np.random.default_rng(data_seed)
+    for _ in range(transitions):
+        o, o2 = rng.uniform(-2, 2, (2, 12)).astype(np.float32)
+        agent.buffer.add(o, rng.uniform(-1, 1, 3).astype(np.float32), -float(rng.uniform(0, 3)),
+                         o2, bool(rng.random() < 0.05), False)
+    return agent

@@ -13,7 +13,8 @@ import io
 import numpy as np
 import pytest
 import torch
-from conftest import TINY_AGENT
+from conftest import SMALL_AGENT, TINY_AGENT
+from conftest import agent_with_data as shared_agent_with_data
 
 from uav_track.agents import agent_from_state_dict, default_agent_config, make_agent
 from uav_track.agents.config import DEFAULT_OMITTED
@@ -21,9 +22,6 @@ from uav_track.agents.fast import kernels
 from uav_track.env import TrackingEnv
 from uav_track.training import default_config, resume, train
 
-SMALL = {"actor_hidden": (16, 16), "critic_state_hidden": (16,), "critic_joint_hidden": 16,
-         "cnet_hidden": (16,), "batch_size": 32, "actor_starts": 3, "learning_starts": 1,
-         "comp_decay_steps": 420}
 ON = {"lr_decay_steps": 400, "lr_end_factor": 0.1}
 # (algo, twin_critics): every optimiser an agent can have (critic 2, C-Net) is covered.
 CASES = [("qac", False), ("ddpg", False), ("cqac", False), ("cddpg", False), ("cddpg", True)]
@@ -31,15 +29,8 @@ CASES = [("qac", False), ("ddpg", False), ("cqac", False), ("cddpg", False), ("c
 
 def agent_with_data(algo: str, backend: str = "fast", **overrides):
     """An agent over 300 random transitions."""
-    env = TrackingEnv(obs_mode="error")
-    cfg = default_agent_config(algo, update_backend=backend, **{**SMALL, **overrides})
-    agent = make_agent(algo, env.observation_space, env.action_space, cfg, seed=5)
-    rng = np.random.default_rng(1)
-    for _ in range(300):
-        o, o2 = rng.uniform(-2, 2, (2, 12)).astype(np.float32)
-        agent.buffer.add(o, rng.uniform(-1, 1, 3).astype(np.float32), -float(rng.uniform(0, 3)),
-                         o2, bool(rng.random() < 0.05), False)
-    return agent
+    return shared_agent_with_data(algo, backend, seed=5, transitions=300, data_seed=1,
+                                  **overrides)
 
 
 def run_updates(agent, n: int = 12, start: int = 0) -> None:
@@ -169,7 +160,7 @@ def test_parallel_envs_count_env_steps():
     """4 envs for 50 calls reach the lr one env reaches in 200: the schedule is per env step."""
     env = TrackingEnv(obs_mode="error")
     # train_freq 40: few updates, the last one at step 200 in both runs.
-    cfg = default_agent_config("ddpg", **{**SMALL, **ON, "learning_starts": 8,
+    cfg = default_agent_config("ddpg", **{**SMALL_AGENT, **ON, "learning_starts": 8,
                                           "train_freq": 40})
     lrs = {}
     for n in (1, 4):

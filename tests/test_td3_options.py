@@ -14,15 +14,13 @@ import numpy as np
 import pytest
 import torch
 from conftest import TINY_AGENT
+from conftest import agent_with_data as shared_agent_with_data
 
 from uav_track.agents import AgentConfig, agent_from_state_dict, default_agent_config, make_agent
 from uav_track.agents.config import DEFAULT_OMITTED, estimated_bytes
 from uav_track.env import TrackingEnv
 from uav_track.training import default_config, read_csv, resume, train
 
-SMALL = {"actor_hidden": (16, 16), "critic_state_hidden": (16,), "critic_joint_hidden": 16,
-         "cnet_hidden": (16,), "batch_size": 32, "actor_starts": 3, "learning_starts": 1,
-         "comp_decay_steps": 420}
 TD3 = {"twin_critics": True, "target_noise": 0.2, "policy_delay": 2}
 ONE_EACH = {"twin_critics": {"twin_critics": True}, "target_noise": {"target_noise": 0.2},
             "policy_delay": {"policy_delay": 2}}
@@ -31,15 +29,8 @@ TARGET_ALGOS = ("ddpg", "cddpg")
 
 def agent_with_data(algo: str, backend: str = "fast", seed: int = 11, **overrides):
     """An agent over 400 random transitions (beta fades to 0 at step 420)."""
-    env = TrackingEnv(obs_mode="error")
-    cfg = default_agent_config(algo, update_backend=backend, **{**SMALL, **overrides})
-    agent = make_agent(algo, env.observation_space, env.action_space, cfg, seed=seed)
-    rng = np.random.default_rng(0)
-    for _ in range(400):
-        o, o2 = rng.uniform(-2, 2, (2, 12)).astype(np.float32)
-        agent.buffer.add(o, rng.uniform(-1, 1, 3).astype(np.float32), -float(rng.uniform(0, 3)),
-                         o2, bool(rng.random() < 0.05), False)
-    return agent
+    return shared_agent_with_data(algo, backend, seed=seed, transitions=400, data_seed=0,
+                                  **overrides)
 
 
 def run_updates(agent, n: int, start: int = 0) -> None:
