@@ -187,15 +187,22 @@ def first_reach(run: dict, threshold: float) -> dict | None:
     return next((c for c in run["curve"] if c["actor_helix"] <= threshold), None)
 
 
-def reach_cell(rs: list[dict], threshold: float) -> str:
+def reach_median(rs: list[dict], threshold: float) -> tuple[float | None, int, int]:
+    """(median wall s to ``threshold`` over the seeds, a seed that never got there counting
+    as slowest; None if that median seed never got there), seeds that got there, seeds."""
     hits = [first_reach(r, threshold) for r in rs if r["curve"]]
-    got = sorted(h["wall_s"] for h in hits if h is not None)
+    walls = sorted(h["wall_s"] if h is not None else float("inf") for h in hits)
+    got = sum(h is not None for h in hits)
+    med = walls[(len(walls) - 1) // 2] if walls else float("inf")
+    return (None if med == float("inf") else med), got, len(hits)
+
+
+def reach_cell(rs: list[dict], threshold: float) -> str:
+    med, got, n = reach_median(rs, threshold)
     if not got:
-        return f"not reached (0/{len(hits)})"
-    # Median over all seeds, a seed that never got there counting as slowest.
-    med = (sorted(got + [float("inf")] * (len(hits) - len(got)))[(len(hits) - 1) // 2])
-    return (f"{med:.0f} s median ({len(got)}/{len(hits)} reached)" if med != float("inf")
-            else f"median not reached ({len(got)}/{len(hits)} reached)")
+        return f"not reached (0/{n})"
+    return (f"{med:.0f} s median ({got}/{n} reached)" if med is not None
+            else f"median not reached ({got}/{n} reached)")
 
 
 def goals_section(runs: list[dict], refs: dict) -> list[str]:
@@ -228,10 +235,9 @@ def goals_section(runs: list[dict], refs: dict) -> list[str]:
                     ch.mean <= 2 * ref)
     rs = by.get(("point_mass", "cddpg"))
     if rs:
-        cell = reach_cell(rs, 0.05)
-        add("point mass: cddpg actor <= 0.05 m on the helix within 30 s wall (median)", cell,
-            cell.endswith(")") and "median (" not in cell and not cell.startswith("not")
-            and "median not" not in cell and float(cell.split(" s ")[0]) <= 30)
+        med = reach_median(rs, 0.05)[0]
+        add("point mass: cddpg actor <= 0.05 m on the helix within 30 s wall (median)",
+            reach_cell(rs, 0.05), med is not None and med <= 30)
     rs = by.get(("quadrotor_mismatch", "cddpg"))
     if rs and "quadrotor_mismatch" in refs:
         for fam in ("helix", "heldout"):
@@ -241,10 +247,9 @@ def goals_section(runs: list[dict], refs: dict) -> list[str]:
                 f"{pid:.3g} m)", f"{st.format(3)} (n={st.n})",
                 st.mean is not None and st.mean < pd)
         pd = ref_value(refs["quadrotor_mismatch"], "pd", "helix", "mean")
-        cell = reach_cell(rs, pd)
+        med = reach_median(rs, pd)[0]
         add("quadrotor_mismatch: cddpg actor below PD + FF on the helix within 10 min",
-            cell, not cell.startswith(("not", "median not")) and
-            float(cell.split(" s ")[0]) <= 600)
+            reach_cell(rs, pd), med is not None and med <= 600)
     if not rows:
         return []
     return ["## Goals (issue 14), judged on the actor alone", "",
