@@ -3,10 +3,15 @@ import warnings
 import gymnasium as gym
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import settings
 
 # Before any test module imports mujoco: uav_track picks MUJOCO_GL (egl, else osmesa), which
 # mujoco reads once at import; otherwise a test that imports mujoco first leaves it on glfw.
 import uav_track  # noqa: F401, E402
+
+# Property tests draw the same examples on every run: CI must not pass or fail by luck.
+settings.register_profile("deterministic", derandomize=True, print_blob=True)
+settings.load_profile("deterministic")
 
 
 def strict_check_env(env: gym.Env) -> None:

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from uav_track.plants.attitude import (
@@ -63,12 +63,15 @@ def test_allocation_matrix_rows():
     my=st.floats(-0.2, 0.2),
     mz=st.floats(-0.02, 0.02),
 )
+@example(f=0.5, mx=0.05, my=1.97e-178, mz=0.0)  # rotor 2 exactly at 0 N
 def test_mixer_inverts_allocation_exactly(f, mx, my, mz):
     ctrl = AttitudeController(PARAMS, GAINS)
     w = np.array([f, mx, my, mz])
     t = ctrl.mix(w)
     np.testing.assert_allclose(ctrl.allocation @ t, w, rtol=0, atol=1e-12)
-    if np.all(t >= 0) and np.all(t <= PARAMS.thrust_max):  # in range: the fast path is exact
+    # Inside with a margin: at a limit the unrolled fast path and the matrix product round
+    # differently (a rotor at 0 N can come out -1e-178 in one, 0 in the other).
+    if np.all(t >= 1e-9) and np.all(t <= PARAMS.thrust_max - 1e-9):
         t_sat, sat = ctrl.mix_saturated(f, mx, my, mz)
         assert sat == NOT_SATURATED
         np.testing.assert_allclose(ctrl.allocation @ np.array(t_sat), w, rtol=0, atol=1e-12)
