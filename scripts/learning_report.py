@@ -70,6 +70,12 @@ RECIPES: dict[str, dict[str, Any]] = {
     # ... with the precision reward and a lower final exploration noise.
     "precise": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "precise"},
                 "agent": {"train_freq": 4, "noise_sigma_end": 0.05}},
+    # ... with the position and velocity errors fed log-magnified (obs_norm "error_log").
+    "family_log": {"num_envs": 16, "env": {"trajectory": "train_family"},
+                   "agent": {"train_freq": 4, "obs_norm": "error_log"}},
+    # ... and the precision reward.
+    "precise_log": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "precise"},
+                    "agent": {"train_freq": 4, "obs_norm": "error_log"}},
 }
 
 

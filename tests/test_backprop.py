@@ -26,6 +26,9 @@ VARIANTS = {
                                             "tcnet_update": "copy", "batch_size": 100},
     # assert_same_training runs steps 400-790: the lrs decay, then stay at the end factor.
     "lr_schedule": {"lr_decay_steps": 600, "lr_end_factor": 0.2},
+    "error_log": {"obs_norm": "error_log"},
+    "action_smoothness": {"action_smoothness": 0.5},
+    "action_smoothness+through_comp": {"action_smoothness": 0.5, "comp_mix": "add"},
 }
 
 

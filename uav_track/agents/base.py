@@ -35,7 +35,7 @@ from uav_track.agents.buffer import Batch, ReplayBuffer
 from uav_track.agents.compensation import Compensation, make_adam
 from uav_track.agents.config import DEFAULT_OMITTED, AgentConfig, lr_factor
 from uav_track.agents.fast import FastUpdate, usable
-from uav_track.agents.networks import Actor, Critic, ObsScaler
+from uav_track.agents.networks import Actor, Critic, ErrorLog, ObsScaler
 from uav_track.agents.noise import make_noise
 from uav_track.agents.update import AutogradUpdate, UpdateBackend
 from uav_track.observations import OBS_DIMS
@@ -77,6 +77,8 @@ class ActorCriticAgent:
 
         if config.obs_norm == "box":
             scaler = ObsScaler(self.obs_low, self.obs_high)
+        elif config.obs_norm == "error_log":
+            scaler = ErrorLog()
         else:
             scaler = ObsScaler(dim=self.obs_dim)
         c = config

@@ -26,7 +26,7 @@ MEMORY_SHARE = 0.5
 before anything is allocated."""
 
 DEFAULT_OMITTED = ("twin_critics", "target_noise", "target_noise_clip", "policy_delay",
-                   "lr_decay_steps", "lr_end_factor")
+                   "lr_decay_steps", "lr_end_factor", "action_smoothness")
 """Fields a checkpoint leaves out while at their defaults (see ``ActorCriticAgent.state_dict``):
 options added after checkpoints and the seeded hashes (tests/data/seed_hashes.json) were
 stored, so an agent without them saves what it saved before they existed."""
@@ -39,7 +39,7 @@ _CHOICES = {
     "comp_mix": ("add", "convex"),
     "cnet_objective": ("target_difference", "q_gradient"),
     "tcnet_update": ("soft", "copy"),
-    "obs_norm": ("none", "box"),
+    "obs_norm": ("none", "box", "error_log"),
     "update_backend": ("fast", "autograd"),
 }
 
@@ -56,7 +56,10 @@ class AgentConfig:
     obs_norm: str = "none"
     """Input scaling: "box" maps the finite bounds of the observation space to [-1, 1];
     "none" (default) feeds it raw: TrackingEnv's bounds are loose safety limits, so "box"
-    would squash the useful range to a few percent of [-1, 1]."""
+    would squash the useful range to a few percent of [-1, 1]. "error_log" (``error``
+    layout only) feeds each position and velocity error as sign(x) log(1 + |x| / s), with
+    s = 0.05 m and 0.1 m/s: slope 1/s near zero, so centimetres are resolved
+    (:class:`~uav_track.agents.networks.ErrorLog`)."""
 
     actor_hidden: tuple[int, ...] = (64, 64, 64)
     """Actor hidden layer widths (Section 3.1: fully connected, tanh output)."""
@@ -122,6 +125,11 @@ class AgentConfig:
     move on every ``policy_delay``-th critic update only (the 2nd, 4th, ... for 2, as in
     TD3); a target_difference C-Net, a regression, still learns every update. 1 = every
     update (DDPG). DDPG/CDDPG only."""
+    action_smoothness: float = 0.0
+    """Weight lambda of a temporal smoothness term in the actor's loss, lambda mean_batch
+    |A(s) - A(s')|^2 over the replayed transitions (s, s'): the actor alone, both outputs
+    differentiated (CAPS' temporal term, Mysore et al. 2021). Against chatter: consecutive
+    states should get close actions. 0 = off."""
 
     noise: str = "gaussian"
     """Exploration noise: "ou" (the paper's Ornstein-Uhlenbeck), "gaussian" or "none"."""
@@ -180,7 +188,7 @@ class AgentConfig:
         for name in ("learning_starts", "actor_starts", "reward_scale", "grad_clip",
                      "noise_sigma", "noise_sigma_end", "noise_theta", "comp_weight_start",
                      "comp_weight_end", "cnet_gain", "cnet_vel_gain", "target_noise",
-                     "lr_decay_steps"):
+                     "lr_decay_steps", "action_smoothness"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"AgentConfig.{name} must be >= 0, got {value!r}")
@@ -210,6 +218,9 @@ class AgentConfig:
                 "AgentConfig.comp_decay='exponential' needs comp_weight_end > 0 "
                 "(geometric decay never reaches 0); use 'linear' or set e.g. 0.01"
             )
+        if self.obs_norm == "error_log" and self.obs_mode != "error":
+            raise ValueError("AgentConfig.obs_norm='error_log' reads error coordinates: use it "
+                             f"with obs_mode='error', not {self.obs_mode!r}")
         td3 = [f for f, off in (("twin_critics", False), ("target_noise", 0.0),
                                  ("policy_delay", 1)) if getattr(self, f) != off]
         if td3 and self.algo not in ("ddpg", "cddpg"):

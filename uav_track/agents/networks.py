@@ -55,6 +55,25 @@ class ObsScaler(nn.Module):
         return (obs - self.offset) / self.scale
 
 
+class ErrorLog(nn.Module):
+    """Fixed map of an ``error`` observation that magnifies small errors: each position and
+    velocity error x becomes sign(x) log(1 + |x| / s), slope 1/s at zero and logarithmic far
+    out; the target's velocity and acceleration pass unchanged. A raw 1 cm error is 1 % of a
+    1 m one and hard for a ReLU net to resolve; here it is 20 % of an input unit."""
+
+    identity = False
+
+    def __init__(self, pos_scale: float = 0.05, vel_scale: float = 0.1) -> None:
+        super().__init__()
+        s = [pos_scale] * 3 + [vel_scale] * 3
+        self.register_buffer("inv_scale", torch.tensor([1.0 / x for x in s]))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        e = obs[..., :6]
+        e = torch.sign(e) * torch.log1p(e.abs() * self.inv_scale)
+        return torch.cat((e, obs[..., 6:]), dim=-1)
+
+
 def _mlp(sizes: Sequence[int]) -> list[nn.Module]:
     layers: list[nn.Module] = []
     for n_in, n_out in zip(sizes[:-1], sizes[1:], strict=True):

@@ -163,12 +163,16 @@ class AutogradUpdate(UpdateBackend):
         return float(loss.detach())
 
     def actor_step(self, batch: Batch, beta: float) -> float:
-        pi = self.actor(batch.obs)
+        pi = a_rl = self.actor(batch.obs)
         if self.comp is not None and self.config.actor_through_comp:
             # The critic judges the hybrid action the env sees; C is the fixed part of it.
             pi = self.comp.mix(pi, _frozen(self.comp.cnet), batch.obs, beta)
         # Eq. 13: only theta^A moves; backward(inputs=...) leaves the critic's .grad alone.
         loss = -self.critic(batch.obs, pi).mean()
+        lam = self.config.action_smoothness
+        if lam > 0.0:
+            d = a_rl - self.actor(batch.next_obs)
+            loss = loss + lam * (d * d).sum(-1).mean()
         self._step(self.actor_opt, self.actor_params, loss)
         return float(loss.detach())
 

@@ -82,8 +82,21 @@ class FastUpdate(UpdateBackend):
                                         action_grad=True)
         if through_comp:
             grad = self.comp.grad_to_actor(grad, beta)
-        self.actor_adam.step(self.actor_params, self._actor.backward(tape, grad),
-                             self.config.grad_clip)
+        lam = self.config.action_smoothness
+        if lam <= 0.0:
+            grads = self._actor.backward(tape, grad)
+        else:
+            # d/dA of lam mean |A(s) - A(s')|^2, in autograd's order: (lam / B) d twice, summed.
+            next_tape = self._actor.forward(batch.next_obs)
+            d = tape[-1] - next_tape[-1]
+            g = torch.tensor(lam, dtype=d.dtype) / d.shape[0]
+            gd = g * d
+            gd = gd + gd
+            loss = loss + lam * float((d * d).sum(-1).mean())
+            grads = self._actor.backward(tape, grad + gd)
+            grads = [a + b for a, b in zip(grads, self._actor.backward(next_tape, -gd),
+                                           strict=True)]
+        self.actor_adam.step(self.actor_params, grads, self.config.grad_clip)
         return float(loss)
 
     def cnet_step(self, batch: Batch, beta: float) -> float:
