@@ -20,8 +20,9 @@ TASKS = ("catch", "track")
 # "precise": "dense" plus a log term whose slope at zero error is 2.5x the distance term's,
 # so the last centimetres still pay (uav_track.task.reward).
 REWARDS = ("zero_inside", "dense", "precise")
-# "state": the paper's 9-D state (p, v, p*); "error": error coordinates.
-OBS_MODES = ("state", "error")
+# "state": the paper's 9-D state (p, v, p*); "error": error coordinates; "error_integral":
+# those plus the integral of the position error (what PID control integrates).
+OBS_MODES = ("state", "error", "error_integral")
 # "tracking": tracking-oriented training; "paper": the paper's protocol.
 PRESETS = ("tracking", "paper")
 CAMERAS = ("follow", "overview", "chase")

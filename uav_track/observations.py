@@ -7,6 +7,12 @@ target position p* (m), unscaled.
 v* / VEL_SCALE, a* / ACC_SCALE. The scales are SI units of 1, so values are O(1) over the
 10 m workspace and a controller can read physical quantities back exactly.
 
+``error_integral``: 15-D, ``error`` followed by the integral of the position error over the
+episode, int_0^t (p* - p) dt (m s), clipped per axis to +-INTEGRAL_LIMIT (anti-windup). It is
+the state a PID controller keeps; with it, a policy can cancel a steady bias it cannot see
+in one frame (a wrong mass, a thrust offset). The env keeps the integral (reset to 0 at every
+episode start), so the observation stays a Markov state.
+
 Helpers here slice the last axis only, so they work on numpy arrays and torch tensors, one
 observation or a batch.
 """
@@ -15,12 +21,14 @@ from __future__ import annotations
 
 from uav_track.names import OBS_MODES, check_name
 
-OBS_DIMS = {"state": 9, "error": 12}
+OBS_DIMS = {"state": 9, "error": 12, "error_integral": 15}
+ERROR_LAYOUTS = ("error", "error_integral")  # both begin with the 12 error coordinates
 assert tuple(OBS_DIMS) == OBS_MODES
 
 POS_SCALE = 1.0  # m
 VEL_SCALE = 1.0  # m/s
 ACC_SCALE = 1.0  # m/s^2
+INTEGRAL_LIMIT = 2.0  # m s per axis: 0.1 m of bias for 20 s
 
 
 def check_obs_mode(obs_mode: str) -> str:

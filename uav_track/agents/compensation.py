@@ -30,7 +30,7 @@ import torch
 
 from uav_track.agents.config import AgentConfig
 from uav_track.agents.networks import CNet, ObsScaler
-from uav_track.observations import position_error, velocity_error
+from uav_track.observations import ERROR_LAYOUTS, position_error, velocity_error
 
 
 def compensation_weight(config: AgentConfig, step: int) -> float:
@@ -93,7 +93,7 @@ class Compensation:
         cfg = self.config
         target = cfg.cnet_gain * position_error(obs, cfg.obs_mode)
         if cfg.cnet_vel_gain > 0.0:
-            if cfg.obs_mode == "error":
+            if cfg.obs_mode in ERROR_LAYOUTS:
                 e_v = velocity_error(obs, cfg.obs_mode)
             else:  # the paper state has v (indices 3-5) but not v*: damp towards rest
                 e_v = -obs[..., 3:6]

@@ -51,8 +51,9 @@ class AgentConfig:
     algo: str = "cddpg"
     """Algorithm: "qac", "ddpg", "cqac" (QAC + C-Net) or "cddpg" (DDPG + C-Net)."""
     obs_mode: str = "error"
-    """Observation layout the agent is fed ("state" 9-D or "error" 12-D); checked against the
-    observation space and used by the C-Net's target (``uav_track.observations``)."""
+    """Observation layout the agent is fed ("state" 9-D, "error" 12-D or "error_integral"
+    15-D); checked against the observation space and used by the C-Net's target
+    (``uav_track.observations``)."""
     obs_norm: str = "none"
     """Input scaling: "box" maps the finite bounds of the observation space to [-1, 1];
     "none" (default) feeds it raw: TrackingEnv's bounds are loose safety limits, so "box"
@@ -218,9 +219,9 @@ class AgentConfig:
                 "AgentConfig.comp_decay='exponential' needs comp_weight_end > 0 "
                 "(geometric decay never reaches 0); use 'linear' or set e.g. 0.01"
             )
-        if self.obs_norm == "error_log" and self.obs_mode != "error":
+        if self.obs_norm == "error_log" and self.obs_mode == "state":
             raise ValueError("AgentConfig.obs_norm='error_log' reads error coordinates: use it "
-                             f"with obs_mode='error', not {self.obs_mode!r}")
+                             "with obs_mode 'error' or 'error_integral', not 'state'")
         td3 = [f for f, off in (("twin_critics", False), ("target_noise", 0.0),
                                  ("policy_delay", 1)) if getattr(self, f) != off]
         if td3 and self.algo not in ("ddpg", "cddpg"):

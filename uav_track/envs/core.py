@@ -16,7 +16,7 @@ from gymnasium.utils import seeding
 
 from uav_track.envs.plant_batch import make_plant_batch
 from uav_track.names import check_name
-from uav_track.observations import OBS_DIMS
+from uav_track.observations import INTEGRAL_LIMIT, OBS_DIMS
 from uav_track.task import (
     TargetBatch,
     catch_start,
@@ -144,6 +144,8 @@ class TrackingCore:
         self.last_err = np.zeros((n, 3))
         self.last_ev = np.zeros((n, 3))
         self.last_d = np.zeros(n)
+        # obs_mode "error_integral": int (p* - p) dt of the observed error, per env.
+        self.integral = np.zeros((n, 3))
 
     # ------------------------------------------------------------------ episodes
     def seed(self, i: int, seed: int | None) -> None:
@@ -187,6 +189,8 @@ class TrackingCore:
         else:
             p0 = track_start(p_target, rng, self.init_pos_std)
         draws = self.plants.reset(i, p0, np.zeros(3), rng)
+        self.integral = self.integral.copy()  # step() may have handed the old one out
+        self.integral[i] = 0.0
         self.started[i], self.ended[i] = True, False
         return draws
 
@@ -204,11 +208,19 @@ class TrackingCore:
         s["failure"] = [None] * self.num_envs
         return s
 
-    def _measure(self, p: np.ndarray, v: np.ndarray, p_obs: np.ndarray,
-                 v_obs: np.ndarray) -> dict[str, Any]:
+    def _measure(self, p: np.ndarray, v: np.ndarray, p_obs: np.ndarray, v_obs: np.ndarray,
+                 integrate: np.ndarray | None = None) -> dict[str, Any]:
+        """The observation and error terms now; ``integrate`` (a row mask, or None for no
+        row) first adds these rows' observed error x dt to the integral."""
         t = self.steps * self.dt
         tp, tv, ta = self.targets.state(t)
-        obs = observe(self.obs_mode, p_obs, v_obs, tp, tv, ta, self.obs_low, self.obs_high)
+        if self.obs_mode == "error_integral" and integrate is not None:
+            e = np.where(integrate[:, None], (tp - p_obs) * self.dt, 0.0)
+            # A non-finite state ends the episode; it must not poison the integral first.
+            e = np.where(np.isfinite(e), e, 0.0)
+            self.integral = np.clip(self.integral + e, -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
+        obs = observe(self.obs_mode, p_obs, v_obs, tp, tv, ta, self.obs_low, self.obs_high,
+                      self.integral)
         err = tp - p
         return {"obs": obs, "time": t, "error": err, "distance": np.sqrt(row_dot(err)),
                 "velocity_error": tv - v}
@@ -232,7 +244,8 @@ class TrackingCore:
         else:
             self.steps[active] += 1
         p, v, p_obs, v_obs = self.plants.state()
-        s = self._measure(p, v, p_obs, v_obs)
+        s = self._measure(p, v, p_obs, v_obs,
+                          np.ones(self.num_envs, bool) if active is None else active)
         failures = classify_failures(p, v, [info.pop("failure", None) for info in plant_infos])
         if active is not None:
             failures = [f if a else None for f, a in zip(failures, active, strict=True)]
@@ -275,7 +288,7 @@ class TrackingCore:
         return copy.deepcopy({
             "num_envs": self.num_envs, "rngs": self.rngs, "targets": self.targets,
             "steps": self.steps, "max_steps": self.max_steps, "started": self.started,
-            "ended": self.ended,
+            "ended": self.ended, "integral": self.integral,
             "plants": self.plants, "last": (self.last_obs, self.last_err, self.last_ev,
                                             self.last_d)})
 
@@ -287,4 +300,6 @@ class TrackingCore:
         self.rngs, self.targets, self.plants = state["rngs"], state["targets"], state["plants"]
         self.steps, self.max_steps = state["steps"], state["max_steps"]
         self.started, self.ended = state["started"], state["ended"]
+        # States saved before the integral existed carry none: they never used it.
+        self.integral = state.get("integral", np.zeros((self.num_envs, 3)))
         self.last_obs, self.last_err, self.last_ev, self.last_d = state["last"]

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from uav_track.observations import ACC_SCALE, OBS_DIMS, POS_SCALE, VEL_SCALE, check_obs_mode
+from uav_track.observations import (
+    ACC_SCALE,
+    INTEGRAL_LIMIT,
+    OBS_DIMS,
+    POS_SCALE,
+    VEL_SCALE,
+    check_obs_mode,
+)
 from uav_track.trajectories import WORKSPACE_HIGH, WORKSPACE_LOW
 
 # Wide enough that only a step that already ends the episode (leaving the box, a crash) can
@@ -27,15 +34,22 @@ def observation_bounds(obs_mode: str) -> tuple[np.ndarray, np.ndarray]:
         span = WORKSPACE_HIGH - WORKSPACE_LOW + POS_BOUND
         high = np.array([span / POS_SCALE] * 3 + [2 * VEL_BOUND / VEL_SCALE] * 3
                         + [VEL_BOUND / VEL_SCALE] * 3 + [ACC_BOUND / ACC_SCALE] * 3)
+        if obs_mode == "error_integral":
+            high = np.concatenate((high, [INTEGRAL_LIMIT] * 3))
         low = -high
     assert low.shape == (OBS_DIMS[obs_mode],)
     return low, high
 
 
 def observe(obs_mode: str, p: np.ndarray, v: np.ndarray, tp: np.ndarray, tv: np.ndarray,
-            ta: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """(N, obs_dim) float32 observations from (N, 3) UAV and target states."""
-    if obs_mode == "state":
+            ta: np.ndarray, low: np.ndarray, high: np.ndarray,
+            integral: np.ndarray | None = None) -> np.ndarray:
+    """(N, obs_dim) float32 observations from (N, 3) UAV and target states (and, for
+    ``error_integral``, the (N, 3) integral of the position error)."""
+    if obs_mode == "error_integral":
+        raw = np.concatenate(((tp - p) / POS_SCALE, (tv - v) / VEL_SCALE, tv / VEL_SCALE,
+                              ta / ACC_SCALE, integral), axis=1)
+    elif obs_mode == "state":
         raw = np.concatenate((p, v, tp), axis=1)
     elif _UNIT_SCALES:  # x / 1.0 is x: skip the divisions
         raw = np.concatenate((tp - p, tv - v, tv, ta), axis=1)
