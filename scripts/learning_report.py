@@ -23,6 +23,7 @@ Seeds: recipes are tuned on TUNE_SEEDS; the report uses REPORT_SEEDS only.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import platform
 import sys
@@ -43,6 +44,7 @@ from uav_track.trajectories import make_trajectory
 TUNE_SEEDS = (0, 1, 2)
 REPORT_SEEDS = (3, 4, 5, 6, 7)  # fixed before any tuning; never tuned on
 SETTLE = 5.0  # s excluded from every error statistic
+VALIDATION_SEED = 300_000  # training-family draws for snapshot selection, never reported
 
 RECIPES: dict[str, dict[str, Any]] = {
     # The 0.2 defaults: paper-rate random helices, one env, one update per env step.
@@ -76,6 +78,24 @@ RECIPES: dict[str, dict[str, Any]] = {
     # ... and the precision reward.
     "precise_log": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "precise"},
                     "agent": {"train_freq": 4, "obs_norm": "error_log"}},
+    # family_log with CAPS' temporal smoothness term on the actor, against chatter.
+    "smooth": {"num_envs": 16, "env": {"trajectory": "train_family"},
+               "agent": {"train_freq": 4, "obs_norm": "error_log", "action_smoothness": 1.0}},
+    # ... observing the integral of the position error too (obs_mode "error_integral").
+    "smooth_int": {"num_envs": 16,
+                   "env": {"trajectory": "train_family", "obs_mode": "error_integral"},
+                   "agent": {"train_freq": 4, "obs_norm": "error_log",
+                             "action_smoothness": 1.0}},
+    # smooth, flying the snapshot (one per --eval-every) that does best on three validation
+    # draws of the training family: early stopping, never on a reported target.
+    "smooth_sel": {"num_envs": 16, "env": {"trajectory": "train_family"},
+                   "agent": {"train_freq": 4, "obs_norm": "error_log", "action_smoothness": 1.0},
+                   "select": True},
+    "smooth_int_sel": {"num_envs": 16,
+                       "env": {"trajectory": "train_family", "obs_mode": "error_integral"},
+                       "agent": {"train_freq": 4, "obs_norm": "error_log",
+                                 "action_smoothness": 1.0},
+                       "select": True},
 }
 
 
@@ -104,6 +124,17 @@ def fly(policy, trajectory, env_kwargs: dict[str, Any]) -> dict[str, Any]:
             "failure": res.metrics["failure"], "chatter": chatter}
 
 
+def validation_targets() -> list[Any]:
+    """Training-family draws at seeds neither training nor the report uses: the only
+    flights a recipe with ``select`` may choose its snapshot on."""
+    return [make_trajectory("train_family", np.random.default_rng(VALIDATION_SEED + k))
+            for k in range(3)]
+
+
+def validate(policy, env_kwargs: dict[str, Any]) -> float:
+    return float(np.mean([fly(policy, t, env_kwargs)["mean"] for t in validation_targets()]))
+
+
 def fly_all(policy, env_kwargs: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return {label: {"family": fam, **fly(policy, traj, env_kwargs)}
             for fam, label, traj in eval_targets()}
@@ -126,6 +157,7 @@ def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
     agent = make_training_agent(cfg, env)
     obs, _ = env.reset(seed=cfg.seed)
     curve, wall, done = [], 0.0, 0
+    select, best, val_wall = RECIPES[recipe].get("select", False), None, 0.0
     while done < steps:
         chunk = min(eval_every, steps - done)
         t0 = time.perf_counter()
@@ -134,15 +166,32 @@ def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
         wall += time.perf_counter() - t0
         done = agent.steps
         err = fly(lambda o: agent.act(o, compensate=False), "helix", env_kwargs)["mean"]
-        curve.append({"steps": done, "wall_s": wall, "actor_helix": err})
+        point = {"steps": done, "wall_s": wall, "actor_helix": err}
+        if select:
+            t1 = time.perf_counter()
+            point["validation"] = validate(lambda o: agent.act(o, compensate=False),
+                                           env_kwargs)
+            val_wall += time.perf_counter() - t1
+            if best is None or point["validation"] < best[0]:
+                best = (point["validation"], done, copy.deepcopy(agent.actor.state_dict()))
+        curve.append(point)
         print(f"  {recipe}/{plant}/{algo} seed {seed}: {done} steps, {wall:.0f} s, actor "
-              f"helix {err:.4f} m", flush=True)
-    flights = {"actor": fly_all(lambda o: agent.act(o, compensate=False), env_kwargs)}
+              f"helix {err:.4f} m" + (f", validation {point['validation']:.4f} m"
+                                      if select else ""), flush=True)
+    flights = {}
+    if select:
+        # The last policy, then the snapshot the validation targets chose, flown as "actor".
+        flights["actor_last"] = fly_all(lambda o: agent.act(o, compensate=False), env_kwargs)
+        agent.actor.load_state_dict(best[2])
+    flights["actor"] = fly_all(lambda o: agent.act(o, compensate=False), env_kwargs)
     if agent.comp is not None:
         flights["hybrid"] = fly_all(lambda o: agent.act(o), env_kwargs)
-    return {"recipe": recipe, "plant": plant, "agent": algo, "seed": seed, "steps": done,
-            "train_wall_s": wall, "num_envs": cfg.num_envs, "curve": curve, "flights": flights,
-            "config": cfg.to_dict()}
+    out = {"recipe": recipe, "plant": plant, "agent": algo, "seed": seed, "steps": done,
+           "train_wall_s": wall, "num_envs": cfg.num_envs, "curve": curve, "flights": flights,
+           "config": cfg.to_dict()}
+    if select:
+        out["selected_steps"], out["validation_wall_s"] = best[1], val_wall
+    return out
 
 
 def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int) -> dict[str, Any]:
@@ -316,7 +365,7 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
         for r in rs:
             by_agent.setdefault(r["agent"], []).append(r)
         for agent, ars in sorted(by_agent.items()):
-            for policy in ("actor", "hybrid"):
+            for policy in ("actor", "actor_last", "hybrid"):
                 if policy not in ars[0]["flights"]:
                     continue
                 cells, fails = [], 0
@@ -325,7 +374,8 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
                     cells.append(st.format(3))
                     fails += f
                 ch, _ = family_stat(ars, policy, "helix", "chatter")
-                label = agent if policy == "actor" else f"{agent} *hybrid*"
+                label = {"actor": agent, "actor_last": f"{agent} *last snapshot*",
+                         "hybrid": f"{agent} *hybrid*"}[policy]
                 lines.append(f"| {label} | {len(ars)} | {ars[0]['steps']} | "
                              f"{mean_ci(r['train_wall_s'] for r in ars).format(3)} | "
                              + " | ".join(cells) + f" | {ch.format(2)} | {fails} |")
@@ -335,6 +385,15 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
                 lines.append(f"| {label} | - | - | - | " + " | ".join(cells) +
                              f" | {ref_value(refs[plant], name, 'helix', 'chatter'):.2g} | - |")
         lines.append("")
+        if "actor_last" in rs[0]["flights"]:
+            chosen = mean_ci(r["selected_steps"] for r in rs)
+            lines += ["This recipe flies the snapshot (one per curve point) with the lowest "
+                      "mean error on three validation draws of the training family (seeds "
+                      f"{VALIDATION_SEED}-{VALIDATION_SEED + 2}, none of them a reported "
+                      "target); the *last snapshot* row is the policy at the end of training. "
+                      f"Chosen at {chosen.format(3)} env steps; validation flights took "
+                      f"{mean_ci(r.get('validation_wall_s', 0.0) for r in rs).format(3)} s "
+                      "per run, outside the training time.", ""]
         threshold = (0.05 if plant == "point_mass" else
                      ref_value(refs[plant], "pd", "helix", "mean") if plant in refs else None)
         if threshold is not None:

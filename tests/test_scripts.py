@@ -87,6 +87,25 @@ def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_refere
                                                   ).exists()
 
 
+def test_learning_report_selects_a_snapshot_on_validation_targets_only(tmp_path):
+    out = tmp_path / "runs"
+    res = run("learning_report.py", "--recipes", "smooth_int_sel", "--agents", "ddpg",
+              "--seeds", "3", "--steps", "600", "--eval-every", "200", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    (path,) = out.glob("smooth_int_sel/point_mass/ddpg/seed3.json")
+    record = json.loads(path.read_text())
+    vals = {c["steps"]: c["validation"] for c in record["curve"]}
+    assert record["selected_steps"] == min(vals, key=vals.get)
+    assert set(record["flights"]) == {"actor", "actor_last"}
+    assert record["config"]["env"]["obs_mode"] == "error_integral"
+    # The earliest of equal scores is kept: before actor_starts every snapshot is the same.
+    assert record["selected_steps"] == min(s for s in vals if vals[s] == min(vals.values()))
+    # The last snapshot is flown too; where another policy was chosen, the flights differ.
+    if vals[record["selected_steps"]] != vals[max(vals)]:
+        assert (record["flights"]["actor"]["helix"]["mean"]
+                != record["flights"]["actor_last"]["helix"]["mean"])
+
+
 def test_bench_loop_times_the_loop_without_updates(tmp_path):
     out = tmp_path / "loop.json"
     res = run("bench_loop.py", "--steps", "50", "--repeats", "2", "--out", str(out))
