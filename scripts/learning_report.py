@@ -86,6 +86,10 @@ RECIPES: dict[str, dict[str, Any]] = {
                    "env": {"trajectory": "train_family", "obs_mode": "error_integral"},
                    "agent": {"train_freq": 4, "obs_norm": "error_log",
                              "action_smoothness": 1.0}},
+    # smooth with the "log" reward (-log(1 + d / 0.05 m) for -d) and a lighter smoothness.
+    "log_reward": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
+                   "agent": {"train_freq": 4, "obs_norm": "error_log",
+                             "action_smoothness": 0.3}},
     # smooth, flying the snapshot (one per --eval-every) that does best on three validation
     # draws of the training family: early stopping, never on a reported target.
     "smooth_sel": {"num_envs": 16, "env": {"trajectory": "train_family"},

@@ -19,7 +19,9 @@ TASKS = ("catch", "track")
 # "zero_inside": the paper's reward, 0 inside the success radius, else minus the distance.
 # "precise": "dense" plus a log term whose slope at zero error is 2.5x the distance term's,
 # so the last centimetres still pay (uav_track.task.reward).
-REWARDS = ("zero_inside", "dense", "precise")
+# "log": "dense" with the distance term -log(1 + d / 0.05 m): a return that spans centimetres
+# as widely as metres, so a critic can resolve the last ones.
+REWARDS = ("zero_inside", "dense", "precise", "log")
 # "state": the paper's 9-D state (p, v, p*); "error": error coordinates; "error_integral":
 # those plus the integral of the position error (what PID control integrates).
 OBS_MODES = ("state", "error", "error_integral")

@@ -21,6 +21,7 @@ from uav_track.task import (
     TargetBatch,
     catch_start,
     classify_failures,
+    distance_cost,
     failure_penalty,
     observation_bounds,
     observe,
@@ -262,7 +263,8 @@ class TrackingCore:
         terms = reward_terms(self.reward_preset, d, row_dot(s["velocity_error"]),
                              row_dot(u), self.success_radius)
         if self.failure_penalty_gamma is not None:
-            terms["failure"] = (failure_penalty(d, failed, self.failure_penalty_gamma)
+            terms["failure"] = (failure_penalty(distance_cost(terms, d), failed,
+                                                self.failure_penalty_gamma)
                                 if any_failed else np.zeros(self.num_envs))
         if active is not None:
             for value in terms.values():

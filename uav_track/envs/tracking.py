@@ -62,10 +62,13 @@ class TrackingEnv(gym.Env):
     ``reward="zero_inside"`` (the paper's): 0 while the distance d = |p* - p| < r, else -d (m).
     ``reward="dense"``: -d - 0.1 |v* - v| - 0.01 |action|^2, so accuracy keeps paying inside
     r and the velocity is matched. ``reward="precise"``: "dense" - 0.05 log(1 + d / 0.02 m),
-    whose slope at d = 0 is 3.5x the distance term's alone. All are <= 0. On a failure step
-    (leaving the box, a crash) the term ``failure`` = -d / (1 - ``failure_penalty_gamma``) is
-    added: the return of staying at that distance forever, so with rewards <= 0 ending an
-    episode early never pays (an agent's own loop need not add anything). Each term is in
+    whose slope at d = 0 is 3.5x the distance term's alone. ``reward="log"``: "dense" with
+    -log(1 + d / 0.05 m) in place of -d, so centimetres span as much return as metres.
+    All are <= 0. On a failure step (leaving the box, a crash) the term ``failure`` =
+    -c / (1 - ``failure_penalty_gamma``) is added, c the step's distance cost (d; plus the
+    precision term for "precise"; the log term for "log"): the return of staying at that
+    distance forever, so with rewards <= 0 ending an episode early never pays (an agent's
+    own loop need not add anything). Each term is in
     ``info["reward_terms"]`` and the terms sum exactly to the reward.
 
     ## Starting State
@@ -95,7 +98,8 @@ class TrackingEnv(gym.Env):
     - ``task``: "catch" or "track".
     - ``trajectory``: a name from :data:`uav_track.trajectories.TRAJECTORIES` or a
       :class:`Trajectory`; default "random_helix" for catch, "helix" for track.
-    - ``obs_mode``: "state" or "error". ``reward``: "zero_inside" or "dense". (The 0.1
+    - ``obs_mode``: "state", "error" or "error_integral". ``reward``: "zero_inside",
+      "dense", "precise" or "log". (The 0.1
       spellings "paper" are accepted for one release.)
     - ``dt``: agent step (s, default 0.05). ``a_max``: action scale (m/s^2, default 2).
     - ``success_radius``: r (m, default 0.3). ``max_episode_steps``: catch time limit.

@@ -7,9 +7,9 @@ starts and ends as array functions with a leading env axis, and the batched targ
 
 from uav_track.task.episode import catch_start, classify_failures, track_start
 from uav_track.task.observation import observation_bounds, observe, row_dot
-from uav_track.task.reward import REWARD_TERMS, failure_penalty, reward_terms
+from uav_track.task.reward import REWARD_TERMS, distance_cost, failure_penalty, reward_terms
 from uav_track.task.targets import TargetBatch
 
 __all__ = ["REWARD_TERMS", "TargetBatch", "catch_start", "classify_failures",
-           "failure_penalty", "observation_bounds", "observe", "reward_terms", "row_dot",
-           "track_start"]
+           "distance_cost", "failure_penalty", "observation_bounds", "observe", "reward_terms",
+           "row_dot", "track_start"]
