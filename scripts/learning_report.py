@@ -44,6 +44,7 @@ from uav_track.trajectories import make_trajectory
 TUNE_SEEDS = (0, 1, 2)
 REPORT_SEEDS = (3, 4, 5, 6, 7)  # fixed before any tuning; never tuned on
 SETTLE = 5.0  # s excluded from every error statistic
+HEADLINE = "log_reward"  # the recipe the goals are judged on
 VALIDATION_SEED = 300_000  # training-family draws for snapshot selection, never reported
 
 RECIPES: dict[str, dict[str, Any]] = {
@@ -312,6 +313,8 @@ def goals_section(runs: list[dict], refs: dict) -> list[str]:
     if not rows:
         return []
     return ["## Goals (issue 14), judged on the actor alone", "",
+            f"Recipe `{HEADLINE}` (chosen on the tuning seeds, fixed in the script as "
+            "`HEADLINE`), report seeds only.", "",
             "| goal | measured | verdict |", "|---|---|---|", *rows, ""]
 
 
@@ -417,7 +420,8 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
         if fig:
             lines += [f"![actor-alone helix error, {plant}, {recipe}]"
                       f"({Path('figures') / fig.name})", ""]
-    lines[len(lines):len(lines)] = goals_section(runs, refs)
+    lines[len(lines):len(lines)] = goals_section(
+        [r for r in runs if r["recipe"] == HEADLINE], refs)
     lines += tuning_section(every)
     lines += ["Machine: " + f"{platform.processor() or platform.machine()}, "
               f"Python {platform.python_version()}, torch {torch.__version__}.", ""]
@@ -479,7 +483,7 @@ def summary(out: Path, seeds: list[int]) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--recipes", nargs="+", default=["precise"], choices=list(RECIPES))
+    p.add_argument("--recipes", nargs="+", default=[HEADLINE], choices=list(RECIPES))
     p.add_argument("--plants", nargs="+", default=["point_mass"])
     p.add_argument("--agents", nargs="*", default=["cddpg", "ddpg"],
                    choices=("qac", "ddpg", "cqac", "cddpg"))

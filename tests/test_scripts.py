@@ -69,7 +69,7 @@ def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_refere
     res = run("learning_report.py", "--agents", "cddpg", "--seeds", "3", "--steps", "400",
               "--eval-every", "200", "--out", str(out), "--doc", str(doc))
     assert res.returncode == 0, res.stderr
-    (path,) = out.glob("precise/point_mass/cddpg/seed3.json")
+    (path,) = out.glob("log_reward/point_mass/cddpg/seed3.json")
     record = json.loads(path.read_text())
     assert [c["steps"] for c in record["curve"]] == [208, 400]  # 16 envs per vector step
     assert set(record["flights"]) == {"actor", "hybrid"}
@@ -78,12 +78,12 @@ def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_refere
     text = doc.read_text()
     assert "| cddpg | 1 |" in text and "| cddpg *hybrid* | 1 |" in text
     assert "| PD + FF |" in text and "| PID + FF |" in text
-    assert (doc.parent / "figures" / "learning_point_mass_precise.png").stat().st_size > 0
+    assert (doc.parent / "figures" / "learning_point_mass_log_reward.png").stat().st_size > 0
     # Tuning seeds never reach the report.
     again = run("learning_report.py", "--agents", "cddpg", "--seeds", "0", "--steps", "200",
                 "--eval-every", "200", "--out", str(out), "--doc", str(doc))
     assert again.returncode == 0, again.stderr
-    assert "| cddpg | 1 |" in doc.read_text() and (out / "precise/point_mass/cddpg/seed0.json"
+    assert "| cddpg | 1 |" in doc.read_text() and (out / "log_reward/point_mass/cddpg/seed0.json"
                                                   ).exists()
 
 
