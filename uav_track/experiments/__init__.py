@@ -5,8 +5,9 @@ A **grid** is a list of :class:`RunSpec` (:mod:`.grid`); each run lives in its o
 ``<out>/<plant>/<algo>/seed<k>[/<override-tag>]`` and the reference controller (deterministic
 given the seed, so evaluated once per plant; :mod:`.reference`) in ``<out>/<plant>/reference``.
 A run (:mod:`.run`) trains the agent (:func:`uav_track.training.train`), then flies the
-final agent on the paper helix and the accelerating helix on its own plant, and on the helix on
-the grid's other plants (the cross-plant table), and writes ``result.json`` atomically as its
+final policy (the actor alone, and for CQAC/CDDPG also the hybrid action A + beta C) on the
+paper helix and the accelerating helix on its own plant, and on the helix on the grid's other
+plants (the cross-plant table), and writes ``result.json`` atomically as its
 last act: that file is the completion marker and holds the run's typed record
 (:mod:`.records`). An interrupted grid run again skips finished runs; a run cut mid-training
 continues from its checkpoint (:func:`uav_track.training.resume`). A run that raises writes
@@ -30,7 +31,7 @@ Definitions used by the tables and the claims (fixed before any result was seen)
   flight completes the helix without leaving the box and whose mean composite position error
   after the 5 s settle time is below :data:`ACCURACY_RADIUS`. Resolution: ``eval_every`` steps
   (``total_steps / EVAL_POINTS`` by default).
-- **tracking error**: the final agent's mean composite (and per-axis) position error and mean
+- **tracking error**: the final policy's mean composite (and per-axis) position error and mean
   velocity error on the paper helix after 5 s (eval seed 0: every agent meets the same process
   noise), and the mean composite error on the accelerating helix. Averaged over the flights
   that completed the trajectory inside the box, shown with "k/n completed" otherwise (a flight

@@ -83,7 +83,8 @@ def add_cli_commands(sub: argparse._SubParsersAction) -> None:
         description=textwrap.fill(
             "Train QAC, DDPG, CQAC and CDDPG on the point mass and the quadrotor, evaluate them "
             "and the reference controller, and check the paper's four claims (efficiency and "
-            "stability, equal cost per step, ~70 % fewer steps, ~50 % lower error) against "
+            "stability, equal cost per step, ~70 % fewer steps, ~50 % lower error; the third "
+            "read twice, so five verdicts per plant), judged on the actor alone, against "
             "thresholds fixed in uav_track/experiments/claims.py. Writes OUT/results.md (or "
             "--docs) with the tables and the cross-plant tables, results.csv and figures/ "
             "beside it, and OUT/reproduce.json.", 79),
