@@ -91,6 +91,13 @@ RECIPES: dict[str, dict[str, Any]] = {
     "log_reward": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
                    "agent": {"train_freq": 4, "obs_norm": "error_log",
                              "action_smoothness": 0.3}},
+    # log_reward with the smoothness of `smooth` (1.0) and three times it.
+    "log_smooth1": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
+                    "agent": {"train_freq": 4, "obs_norm": "error_log",
+                              "action_smoothness": 1.0}},
+    "log_smooth3": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
+                    "agent": {"train_freq": 4, "obs_norm": "error_log",
+                              "action_smoothness": 3.0}},
     # smooth, flying the snapshot (one per --eval-every) that does best on three validation
     # draws of the training family: early stopping, never on a reported target.
     "smooth_sel": {"num_envs": 16, "env": {"trajectory": "train_family"},
@@ -306,6 +313,11 @@ def goals_section(runs: list[dict], refs: dict) -> list[str]:
             add(f"quadrotor_mismatch, {fam}: cddpg below PD + FF ({pd:.3g} m; PID + FF "
                 f"{pid:.3g} m)", f"{st.format(3)} (n={st.n})",
                 st.mean is not None and st.mean < pd)
+        ref = ref_value(refs["quadrotor_mismatch"], "pd", "helix", "chatter")
+        ch = family_stat(rs, "actor", "helix", "chatter")[0]
+        if ch.mean is not None:
+            add(f"quadrotor_mismatch: cddpg chatter <= 2x PD + FF's ({ref:.3g})", ch.format(3),
+                ch.mean <= 2 * ref)
         pd = ref_value(refs["quadrotor_mismatch"], "pd", "helix", "mean")
         med = reach_median(rs, pd)[0]
         add("quadrotor_mismatch: cddpg actor below PD + FF on the helix within 10 min",
