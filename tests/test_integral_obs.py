@@ -84,3 +84,21 @@ def test_agents_and_the_cnet_target_read_the_layout():
     np.testing.assert_allclose(t.numpy(), expected, rtol=1e-6)
     with pytest.raises(ValueError, match="observation"):
         agent.act(o[:, :12])
+
+
+def test_envs_that_stand_still_do_not_integrate():
+    from uav_track.envs.core import TrackingCore
+
+    core = TrackingCore(2, task="track", trajectory="helix", obs_mode="error_integral",
+                        init_pos_std=0.5)
+    for i in range(2):
+        core.seed(i, 5 + i)
+        core.reset_env(i)
+    core.observe()
+    u = np.zeros((2, 3))
+    core.step(u)
+    before = core.integral.copy()
+    s = core.step(u, active=np.array([True, False]))
+    assert not np.array_equal(core.integral[0], before[0])
+    np.testing.assert_array_equal(core.integral[1], before[1])
+    np.testing.assert_array_equal(s["obs"][1, 12:], before[1].astype(np.float32))

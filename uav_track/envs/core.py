@@ -210,13 +210,15 @@ class TrackingCore:
         return s
 
     def _measure(self, p: np.ndarray, v: np.ndarray, p_obs: np.ndarray, v_obs: np.ndarray,
-                 integrate: np.ndarray | None = None) -> dict[str, Any]:
-        """The observation and error terms now; ``integrate`` (a row mask, or None for no
-        row) first adds these rows' observed error x dt to the integral."""
+                 integrate: bool = False, active: np.ndarray | None = None) -> dict[str, Any]:
+        """The observation and error terms now; with ``integrate``, the observed error x dt
+        of every env (or the ``active`` ones) is first added to the integral."""
         t = self.steps * self.dt
         tp, tv, ta = self.targets.state(t)
-        if self.obs_mode == "error_integral" and integrate is not None:
-            e = np.where(integrate[:, None], (tp - p_obs) * self.dt, 0.0)
+        if integrate and self.obs_mode == "error_integral":
+            e = (tp - p_obs) * self.dt
+            if active is not None:
+                e = np.where(active[:, None], e, 0.0)
             # A non-finite state ends the episode; it must not poison the integral first.
             e = np.where(np.isfinite(e), e, 0.0)
             self.integral = np.clip(self.integral + e, -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
@@ -245,8 +247,7 @@ class TrackingCore:
         else:
             self.steps[active] += 1
         p, v, p_obs, v_obs = self.plants.state()
-        s = self._measure(p, v, p_obs, v_obs,
-                          np.ones(self.num_envs, bool) if active is None else active)
+        s = self._measure(p, v, p_obs, v_obs, integrate=True, active=active)
         failures = classify_failures(p, v, [info.pop("failure", None) for info in plant_infos])
         if active is not None:
             failures = [f if a else None for f, a in zip(failures, active, strict=True)]
