@@ -50,7 +50,8 @@ GOAL_RECIPES = {
     HEADLINE: "chosen on the tuning seeds over the recipes of the ablation below",
     "log_smooth1": ("`log_reward` with action_smoothness 1.0, chosen on quadrotor_mismatch "
                     "tuning seed 0 over 0.3 (log_reward) and 3.0 after log_reward's "
-                    "report-seed chatter on that plant was seen"),
+                    "report-seed chatter on that plant was seen; for DDPG on the point mass, "
+                    "on tuning seed 0, after the same for DDPG"),
 }
 VALIDATION_SEED = 300_000  # training-family draws for snapshot selection, never reported
 
@@ -105,6 +106,13 @@ RECIPES: dict[str, dict[str, Any]] = {
     "log_smooth3": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
                     "agent": {"train_freq": 4, "obs_norm": "error_log",
                               "action_smoothness": 3.0}},
+    # log_smooth1 observing the integral of the position error (obs_mode "error_integral"):
+    # a smooth, low-gain policy that can still cancel a steady bias.
+    "log_int_smooth1": {"num_envs": 16,
+                        "env": {"trajectory": "train_family", "reward": "log",
+                                "obs_mode": "error_integral"},
+                        "agent": {"train_freq": 4, "obs_norm": "error_log",
+                                  "action_smoothness": 1.0}},
     # smooth, flying the snapshot (one per --eval-every) that does best on three validation
     # draws of the training family: early stopping, never on a reported target.
     "smooth_sel": {"num_envs": 16, "env": {"trajectory": "train_family"},
