@@ -55,74 +55,59 @@ GOAL_RECIPES = {
 }
 VALIDATION_SEED = 300_000  # training-family draws for snapshot selection, never reported
 
+def _family(env: dict[str, Any] | None = None, select: bool = False,
+            **agent: Any) -> dict[str, Any]:
+    """A recipe on training targets that cover the task: 16 envs, one update per 4 env steps
+    (``agent`` may override it), plus ``env`` and ``agent`` fields."""
+    recipe = {"num_envs": 16, "env": {"trajectory": "train_family", **(env or {})},
+              "agent": {"train_freq": 4, **agent}}
+    if select:
+        recipe["select"] = True
+    return recipe
+
+
+LOG, INTEGRAL = {"reward": "log"}, {"obs_mode": "error_integral"}
 RECIPES: dict[str, dict[str, Any]] = {
     # The 0.2 defaults: paper-rate random helices, one env, one update per env step.
     "baseline": {},
     # Training targets that cover the task, 16 envs, one update per 4 env steps.
-    "family": {"num_envs": 16, "env": {"trajectory": "train_family"},
-               "agent": {"train_freq": 4}},
+    "family": _family(),
     # ... with twice the updates per env step.
-    "family_tf2": {"num_envs": 16, "env": {"trajectory": "train_family"},
-                   "agent": {"train_freq": 2}},
+    "family_tf2": _family(train_freq=2),
     # ... with a longer horizon (gamma 0.98: 1 s -> 2.5 s at dt 0.05 s).
-    "family_g98": {"num_envs": 16, "env": {"trajectory": "train_family"},
-                   "agent": {"train_freq": 4, "gamma": 0.98}},
+    "family_g98": _family(gamma=0.98),
     # ... with every learning rate decaying linearly to a tenth over 200k env steps.
-    "family_lr": {"num_envs": 16, "env": {"trajectory": "train_family"},
-                  "agent": {"train_freq": 4, "lr_decay_steps": 200_000, "lr_end_factor": 0.1}},
+    "family_lr": _family(lr_decay_steps=200_000, lr_end_factor=0.1),
     # ... with TD3's three devices (twin critics, target smoothing, delayed actor).
-    "td3": {"num_envs": 16, "env": {"trajectory": "train_family"},
-            "agent": {"train_freq": 4, "twin_critics": True, "target_noise": 0.2,
-                      "policy_delay": 2}},
+    "td3": _family(twin_critics=True, target_noise=0.2, policy_delay=2),
     # ... and slower learning rates.
-    "td3_slow": {"num_envs": 16, "env": {"trajectory": "train_family"},
-                 "agent": {"train_freq": 4, "twin_critics": True, "target_noise": 0.2,
-                           "policy_delay": 2, "actor_lr": 1e-4, "critic_lr": 5e-4}},
+    "td3_slow": _family(twin_critics=True, target_noise=0.2, policy_delay=2, actor_lr=1e-4,
+                        critic_lr=5e-4),
     # ... with the precision reward and a lower final exploration noise.
-    "precise": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "precise"},
-                "agent": {"train_freq": 4, "noise_sigma_end": 0.05}},
+    "precise": _family({"reward": "precise"}, noise_sigma_end=0.05),
     # ... with the position and velocity errors fed log-magnified (obs_norm "error_log").
-    "family_log": {"num_envs": 16, "env": {"trajectory": "train_family"},
-                   "agent": {"train_freq": 4, "obs_norm": "error_log"}},
+    "family_log": _family(obs_norm="error_log"),
     # ... and the precision reward.
-    "precise_log": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "precise"},
-                    "agent": {"train_freq": 4, "obs_norm": "error_log"}},
+    "precise_log": _family({"reward": "precise"}, obs_norm="error_log"),
     # family_log with CAPS' temporal smoothness term on the actor, against chatter.
-    "smooth": {"num_envs": 16, "env": {"trajectory": "train_family"},
-               "agent": {"train_freq": 4, "obs_norm": "error_log", "action_smoothness": 1.0}},
+    "smooth": _family(obs_norm="error_log", action_smoothness=1.0),
     # ... observing the integral of the position error too (obs_mode "error_integral").
-    "smooth_int": {"num_envs": 16,
-                   "env": {"trajectory": "train_family", "obs_mode": "error_integral"},
-                   "agent": {"train_freq": 4, "obs_norm": "error_log",
-                             "action_smoothness": 1.0}},
-    # smooth with the "log" reward (-log(1 + d / 0.05 m) for -d) and a lighter smoothness.
-    "log_reward": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
-                   "agent": {"train_freq": 4, "obs_norm": "error_log",
-                             "action_smoothness": 0.3}},
+    "smooth_int": _family(INTEGRAL, obs_norm="error_log", action_smoothness=1.0),
+    # family_log with the "log" reward (-log(1 + d / 0.05 m) for -d) and smoothness 0.3.
+    "log_reward": _family(LOG, obs_norm="error_log", action_smoothness=0.3),
     # log_reward with the smoothness of `smooth` (1.0) and three times it.
-    "log_smooth1": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
-                    "agent": {"train_freq": 4, "obs_norm": "error_log",
-                              "action_smoothness": 1.0}},
-    "log_smooth3": {"num_envs": 16, "env": {"trajectory": "train_family", "reward": "log"},
-                    "agent": {"train_freq": 4, "obs_norm": "error_log",
-                              "action_smoothness": 3.0}},
+    "log_smooth1": _family(LOG, obs_norm="error_log", action_smoothness=1.0),
+    "log_smooth3": _family(LOG, obs_norm="error_log", action_smoothness=3.0),
     # log_smooth1 observing the integral of the position error (obs_mode "error_integral"):
     # a smooth, low-gain policy that can still cancel a steady bias.
-    "log_int_smooth1": {"num_envs": 16,
-                        "env": {"trajectory": "train_family", "reward": "log",
-                                "obs_mode": "error_integral"},
-                        "agent": {"train_freq": 4, "obs_norm": "error_log",
-                                  "action_smoothness": 1.0}},
-    # smooth, flying the snapshot (one per --eval-every) that does best on three validation
-    # draws of the training family: early stopping, never on a reported target.
-    "smooth_sel": {"num_envs": 16, "env": {"trajectory": "train_family"},
-                   "agent": {"train_freq": 4, "obs_norm": "error_log", "action_smoothness": 1.0},
-                   "select": True},
-    "smooth_int_sel": {"num_envs": 16,
-                       "env": {"trajectory": "train_family", "obs_mode": "error_integral"},
-                       "agent": {"train_freq": 4, "obs_norm": "error_log",
-                                 "action_smoothness": 1.0},
-                       "select": True},
+    "log_int_smooth1": _family({**LOG, **INTEGRAL}, obs_norm="error_log",
+                               action_smoothness=1.0),
+    # smooth (and smooth_int), flying the snapshot (one per --eval-every) that does best on
+    # three validation draws of the training family: early stopping, never on a reported
+    # target.
+    "smooth_sel": _family(select=True, obs_norm="error_log", action_smoothness=1.0),
+    "smooth_int_sel": _family(INTEGRAL, select=True, obs_norm="error_log",
+                              action_smoothness=1.0),
 }
 
 
