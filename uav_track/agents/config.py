@@ -57,10 +57,10 @@ class AgentConfig:
     obs_norm: str = "none"
     """Input scaling: "box" maps the finite bounds of the observation space to [-1, 1];
     "none" (default) feeds it raw: TrackingEnv's bounds are loose safety limits, so "box"
-    would squash the useful range to a few percent of [-1, 1]. "error_log" (``error``
-    layout only) feeds each position and velocity error as sign(x) log(1 + |x| / s), with
-    s = 0.05 m and 0.1 m/s: slope 1/s near zero, so centimetres are resolved
-    (:class:`~uav_track.agents.networks.ErrorLog`)."""
+    would squash the useful range to a few percent of [-1, 1]. "error_log" (the
+    ``error`` and ``error_integral`` layouts) feeds each position and velocity error as
+    sign(x) log(1 + |x| / s), with s = 0.05 m and 0.1 m/s: slope 1/s near zero, so
+    centimetres are resolved (:class:`~uav_track.agents.networks.ErrorLog`)."""
 
     actor_hidden: tuple[int, ...] = (64, 64, 64)
     """Actor hidden layer widths (Section 3.1: fully connected, tanh output)."""

@@ -46,16 +46,15 @@ def observe(obs_mode: str, p: np.ndarray, v: np.ndarray, tp: np.ndarray, tv: np.
             integral: np.ndarray | None = None) -> np.ndarray:
     """(N, obs_dim) float32 observations from (N, 3) UAV and target states (and, for
     ``error_integral``, the (N, 3) integral of the position error)."""
-    if obs_mode == "error_integral":
-        raw = np.concatenate(((tp - p) / POS_SCALE, (tv - v) / VEL_SCALE, tv / VEL_SCALE,
-                              ta / ACC_SCALE, integral), axis=1)
-    elif obs_mode == "state":
+    if obs_mode == "state":
         raw = np.concatenate((p, v, tp), axis=1)
     elif _UNIT_SCALES:  # x / 1.0 is x: skip the divisions
         raw = np.concatenate((tp - p, tv - v, tv, ta), axis=1)
     else:
         raw = np.concatenate(((tp - p) / POS_SCALE, (tv - v) / VEL_SCALE, tv / VEL_SCALE,
                               ta / ACC_SCALE), axis=1)
+    if obs_mode == "error_integral":
+        raw = np.concatenate((raw, integral), axis=1)
     return np.clip(raw, low, high).astype(np.float32)
 
 

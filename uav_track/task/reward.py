@@ -46,12 +46,12 @@ def distance_cost(terms: dict[str, np.ndarray], distance: np.ndarray) -> np.ndar
     return cost
 
 
-def failure_penalty(distance: np.ndarray, failed: np.ndarray,
+def failure_penalty(cost: np.ndarray, failed: np.ndarray,
                     gamma: float | None) -> np.ndarray | None:
     """On a failure step, minus the return of staying at that distance forever,
-    ``-c / (1 - gamma)`` with ``c`` the step's :func:`distance_cost` (passed as
-    ``distance``): with rewards <= 0, ending the episode early never pays. None when
-    ``gamma`` is None (the term is off)."""
+    ``-cost / (1 - gamma)`` with ``cost`` the step's :func:`distance_cost`: with rewards
+    <= 0, ending the episode early never pays. None when ``gamma`` is None (the term is
+    off)."""
     if gamma is None:
         return None
-    return np.where(failed, -(distance / max(1.0 - gamma, 1e-3)), 0.0)
+    return np.where(failed, -(cost / max(1.0 - gamma, 1e-3)), 0.0)
