@@ -10,6 +10,7 @@ in tests/data/seed_hashes.json; without it the script compares against that file
 
 The parallel-env cases (``-x4``) were re-stored once, after 0.1: each env now draws from its
 own generator (as N independent TrackingEnvs do), which changed their numbers by design.
+The paper-preset cases were re-stored once more when that preset took the paper's OU noise.
 """
 
 from __future__ import annotations

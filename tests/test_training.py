@@ -134,6 +134,30 @@ def test_paper_preset_is_the_catch_task():
     cfg = default_config("cqac", preset="paper")
     assert (cfg.env.task, cfg.env.reward, cfg.env.obs_mode) == ("catch", "zero_inside", "state")
     assert cfg.agent.obs_mode == "state"
+    # Section 3.1's OU noise, read as DDPG's parameters; an override still wins.
+    assert (cfg.agent.noise, cfg.agent.noise_theta, cfg.agent.noise_sigma,
+            cfg.agent.noise_sigma_end) == ("ou", 0.15, 0.2, 0.2)
+    assert default_config("ddpg", preset="paper", agent={"noise": "gaussian"}).agent.noise == \
+        "gaussian"
+    assert default_config("ddpg").agent.noise == "gaussian"
+
+
+def test_paper_catch_episodes_end_with_their_target_not_at_a_cap():
+    """Fig. 7's long early episodes: an agent that never catches the 60 s target flies it to
+    its end (1200 steps), not to 0.2's 1000-step cap."""
+    cfg = default_config("ddpg", preset="paper")
+    env = cfg.make_env()
+    obs, _ = env.reset(seed=0)
+    p0, steps = obs[0, :3].copy(), 0
+    while True:  # hold the start point against the plant's noise: never catch, never leave
+        p, v = obs[0, :3], obs[0, 3:6]
+        obs, _, term, trunc, info = env.step(np.clip(((p0 - p) - 2 * v) / cfg.env.a_max,
+                                                     -1, 1)[None])
+        steps += 1
+        if term[0] or trunc[0]:
+            break
+    assert steps == 1200 and trunc[0] and not term[0]
+    assert info["final_info"]["failure"][0] is None
 
 
 # ------------------------------------------------------------------------------ learning

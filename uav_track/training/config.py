@@ -224,26 +224,41 @@ class TrainConfig:
                    **data)
 
 
+# Fig. 7 shows early catch episodes of tens of thousands of steps, so the preset adds no cap
+# of its own (0.2 cut them at 1000 steps, restarting near the target): an episode ends on a
+# catch, a failure, or with its target (the training helices last 60 s, 1200 steps).
+PAPER_EPISODE_CAP = 50_000
+
 PRESET_ENV: dict[str, dict[str, Any]] = {
     # Tracking-oriented training: what reaches helix errors of a few centimetres.
     "tracking": {},
     # The paper's protocol (Section 3.1): catch a moving target, 0 reward inside r, paper
     # state; episodes end on success, so steps per episode measure learning speed.
     "paper": {"task": "catch", "reward": "zero_inside", "obs_mode": "state",
-              "max_episode_steps": 1000},
+              "max_episode_steps": PAPER_EPISODE_CAP},
 }
 assert tuple(PRESET_ENV) == PRESETS
+
+PRESET_AGENT: dict[str, dict[str, Any]] = {
+    "tracking": {},
+    # Section 3.1 names an Ornstein-Uhlenbeck process and no parameters: read as DDPG's
+    # (Lillicrap et al. 2016, Section 7: theta 0.15, sigma 0.2, per step), constant, since the
+    # paper decays only the C-Net's weight.
+    "paper": {"noise": "ou", "noise_theta": 0.15, "noise_sigma": 0.2, "noise_sigma_end": 0.2},
+}
+assert tuple(PRESET_AGENT) == PRESETS
 
 
 def default_config(algo: str = "cddpg", preset: str = "tracking", *,
                    agent: dict[str, Any] | None = None, env: dict[str, Any] | None = None,
                    **train: Any) -> TrainConfig:
-    """A validated TrainConfig: ``preset`` env, tuned agent defaults, then the overrides.
+    """A validated TrainConfig: ``preset`` env and agent fields over the tuned agent defaults,
+    then the overrides.
 
     The agent's obs_mode follows the env's unless ``agent`` sets it.
     """
     preset = check_name("preset", preset)
     env_cfg = EnvConfig(**check_known_fields(EnvConfig, {**PRESET_ENV[preset], **(env or {})}))
-    agent_kw = {"obs_mode": env_cfg.obs_mode, **(agent or {})}
+    agent_kw = {"obs_mode": env_cfg.obs_mode, **PRESET_AGENT[preset], **(agent or {})}
     return TrainConfig(agent=default_agent_config(algo, **agent_kw), env=env_cfg,
                        **check_known_fields(TrainConfig, train))
