@@ -153,11 +153,16 @@ def fly_all(policy, env_kwargs: dict[str, Any]) -> dict[str, dict[str, Any]]:
 
 
 def config_for(recipe: str, plant: str, algo: str, seed: int, steps: int):
+    """The recipe's run config. QAC and CQAC learn online from one stream (no replay): they
+    get one env and update every step, and the recipe's other agent fields."""
     r = RECIPES[recipe]
+    agent = dict(r.get("agent", {}))
+    replay = algo in ("ddpg", "cddpg")
+    if not replay:
+        agent.pop("train_freq", None)
     return default_config(algo, seed=seed, total_steps=steps, progress=False,
-                          num_envs=r.get("num_envs", 1) if algo in ("ddpg", "cddpg") else 1,
-                          env={"plant": plant, **r.get("env", {})},
-                          agent=dict(r.get("agent", {})) if algo in ("ddpg", "cddpg") else {})
+                          num_envs=r.get("num_envs", 1) if replay else 1,
+                          env={"plant": plant, **r.get("env", {})}, agent=agent)
 
 
 def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
@@ -206,20 +211,32 @@ def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
     return out
 
 
-def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int) -> dict[str, Any]:
+def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
+            eval_every: int) -> dict[str, Any]:
+    """SB3's TD3 or SAC, every hyperparameter its library default, on the env the recipe's
+    DDPG trains on (same vector env, failure term and env-step budget), through SB3VecEnv."""
     import stable_baselines3 as sb
 
+    from uav_track.sb3 import SB3VecEnv
+
     cfg = config_for(recipe, plant, "ddpg", seed, steps)
-    env = cfg.env.make_single()
-    t0 = time.perf_counter()
-    model = {"td3": sb.TD3, "sac": sb.SAC}[algo]("MlpPolicy", env, seed=seed, device="cpu",
-                                                 verbose=0).learn(steps)
-    wall = time.perf_counter() - t0
-    env.close()
+    venv = SB3VecEnv(make_env(cfg))
+    model = {"td3": sb.TD3, "sac": sb.SAC}[algo]("MlpPolicy", venv, seed=seed, device="cpu",
+                                                 verbose=0)
     policy = lambda o: model.predict(o, deterministic=True)[0]  # noqa: E731
+    env_kwargs = cfg.env.env_kwargs()
+    curve, wall = [], 0.0
+    while model.num_timesteps < steps:
+        t0 = time.perf_counter()
+        model.learn(min(eval_every, steps - model.num_timesteps), reset_num_timesteps=False)
+        wall += time.perf_counter() - t0
+        curve.append({"steps": model.num_timesteps, "wall_s": wall,
+                      "actor_helix": fly(policy, "helix", env_kwargs)["mean"]})
+    venv.close()
     return {"recipe": recipe, "plant": plant, "agent": f"sb3_{algo}", "seed": seed,
-            "steps": steps, "train_wall_s": wall, "num_envs": 1, "curve": [],
-            "flights": {"actor": fly_all(policy, cfg.env.env_kwargs())}}
+            "steps": model.num_timesteps, "train_wall_s": wall, "num_envs": cfg.num_envs,
+            "curve": curve, "flights": {"actor": fly_all(policy, env_kwargs)},
+            "library_defaults": True}
 
 
 def reference_flights(plant: str) -> dict[str, Any]:
@@ -527,7 +544,8 @@ def main(argv: list[str] | None = None) -> None:
                             continue
                         print(f"{recipe}/{plant}/{agent} seed {seed}: training "
                               f"{args.steps} steps", flush=True)
-                        run = (sb3_run(recipe, plant, agent[4:], seed, args.steps)
+                        run = (sb3_run(recipe, plant, agent[4:], seed, args.steps,
+                                       args.eval_every)
                                if agent.startswith("sb3_") else
                                train_run(recipe, plant, agent, seed, args.steps,
                                          args.eval_every))
