@@ -218,6 +218,8 @@ def test_training_summary_reads_the_actor_columns_beta_and_episodes():
     assert (s.steps_to_criterion, s.actor_steps_to_criterion) == (200, 500)
     assert s.actor_measured and s.actor_wall_to_criterion_s == pytest.approx(0.5)
     assert s.faded_step == 100  # the last episode with beta > 0.05 ended there
+    assert s.longest_episode == 300
+    assert training_summary([], evals).longest_episode is None
     assert len(s.episode_bins) == rec_mod.EPISODE_BINS
     # Started at 0, 100 and 400 of 1000: bins 0, 2 and 8 of 50 steps each.
     assert {k: b for k, b in enumerate(s.episode_bins) if b[0]} == {

@@ -72,6 +72,8 @@ class TrainSummary:
     episode_bins: tuple[tuple[int, float], ...] = ()
     """(finished episodes, their env steps) per :data:`EPISODE_BINS`-th of the budget, by the
     step the episode started at; () if not recorded."""
+    longest_episode: float | None = None
+    """Env steps of the longest finished training episode (None: none finished)."""
 
     def to_json(self) -> dict[str, Any]:
         out = dataclasses.asdict(self)
@@ -157,6 +159,7 @@ def training_summary(episodes: Sequence[Mapping[str, float]], evals: Sequence[Ma
         _wall_at_step(episodes, actor["step"]),
         actor_measured=actor_measured, faded_step=_faded_step(episodes),
         episode_bins=_episode_bins(episodes, budget, num_envs),
+        longest_episode=max((float(ep["steps"]) for ep in episodes), default=None),
     )
 
 

@@ -36,6 +36,7 @@ METRICS = (
     ("steps_to_first_success", "steps to first successful training episode (A + βC + noise)",
      "steps"),
     ("wall_to_first_success_s", "training time to first successful training episode", "s"),
+    ("longest_episode", "longest finished training episode (A + βC + noise)", "steps"),
     ("steps_to_criterion", "steps to the accuracy criterion", "steps"),
     ("wall_to_criterion_s", "training time to the accuracy criterion", "s"),
     ("ms_per_step", "time per training step", "ms"),
@@ -49,7 +50,8 @@ METRICS = (
     ("accel_err", "accelerating-helix composite position error", "m"),
     ("accel_completed", "accelerating-helix flights completed (fraction)", ""),
 )
-POLICY_NEUTRAL = ("steps_to_first_success", "wall_to_first_success_s", "ms_per_step")
+POLICY_NEUTRAL = ("steps_to_first_success", "wall_to_first_success_s", "longest_episode",
+                  "ms_per_step")
 """Training-episode numbers: flown by whatever acts in training, one value per run."""
 ACCURACY_METRICS = tuple(k for k, _, _ in METRICS if k not in POLICY_NEUTRAL)
 """Reported per policy: ``actor_<key>`` (actor alone) and ``<key>`` (hybrid)."""
@@ -61,7 +63,7 @@ WALL_CLOCK_METRICS = ("wall_to_first_success_s", "wall_to_criterion_s",
 REACH_METRICS = ("steps_to_first_success", "wall_to_first_success_s", "steps_to_criterion",
                  "wall_to_criterion_s", "actor_steps_to_criterion", "actor_wall_to_criterion_s")
 """Metrics that a run may never reach: averaged over the runs that did, shown with k/n."""
-TRAINING_METRICS = REACH_METRICS + ("ms_per_step",)
+TRAINING_METRICS = REACH_METRICS + ("ms_per_step", "longest_episode")
 """Metrics only a trained policy has (a table leaves the reference controller out)."""
 _FLIGHT_FLAGS = {"helix_err": "helix_completed", "helix_err_x": "helix_completed",
                  "helix_err_y": "helix_completed", "helix_err_z": "helix_completed",
@@ -88,8 +90,8 @@ def run_metrics(record: RunRecord | Mapping[str, Any]) -> dict[str, Any]:
     train = record.train
     out: dict[str, Any] = {
         k: None if train is None else getattr(train, k)
-        for k in ("steps_to_first_success", "wall_to_first_success_s", "ms_per_step",
-                  "steps_to_criterion", "wall_to_criterion_s")}
+        for k in ("steps_to_first_success", "wall_to_first_success_s", "longest_episode",
+                  "ms_per_step", "steps_to_criterion", "wall_to_criterion_s")}
     for k in ("steps_to_criterion", "wall_to_criterion_s"):
         if not record.compensated:  # no C-Net: the agent's evaluations are the actor's
             out[f"actor_{k}"] = out[k]
