@@ -144,7 +144,7 @@ def test_paper_preset_is_the_catch_task():
 
 def test_paper_catch_episodes_end_with_their_target_not_at_a_cap():
     """Fig. 7's long early episodes: an agent that never catches the 60 s target flies it to
-    its end (1200 steps), not to 0.2's 1000-step cap."""
+    its end (1200 steps), not to the former 1000-step cap."""
     cfg = default_config("ddpg", preset="paper")
     env = cfg.make_env()
     obs, _ = env.reset(seed=0)

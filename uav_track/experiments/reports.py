@@ -158,8 +158,8 @@ def reproduce(
 
 
 _CAP_NOTE = (" The paper preset has no cap shorter than its targets (60 s, 1200 steps), as "
-             "Fig. 7's long early episodes need; an episode over 1000 steps is one that 0.2's "
-             "1000-step cap would have cut.")
+             "Fig. 7's long early episodes need; an episode over 1000 steps is one that the "
+             "preset's former 1000-step cap would have cut.")
 
 
 def _reproduce_markdown(rows: Sequence[GroupSummary], verdicts: Sequence[ClaimVerdict],

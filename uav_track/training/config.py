@@ -225,7 +225,7 @@ class TrainConfig:
 
 
 # Fig. 7 shows early catch episodes of tens of thousands of steps, so the preset adds no cap
-# of its own (0.2 cut them at 1000 steps, restarting near the target): an episode ends on a
+# of its own (a former 1000-step cap restarted them near the target): an episode ends on a
 # catch, a failure, or with its target (the training helices last 60 s, 1200 steps).
 PAPER_EPISODE_CAP = 50_000
 
