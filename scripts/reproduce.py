@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--budget", type=int, default=30_000, help="env steps per run")
     parser.add_argument("--seeds-point-mass", type=int, default=5)
-    parser.add_argument("--seeds-quadrotor", type=int, default=3)
+    parser.add_argument("--seeds-quadrotor", type=int, default=5)
     parser.add_argument("--preset", default="paper", choices=ex.PRESETS)
     parser.add_argument("--backend", default="local", choices=ex.BACKENDS)
     parser.add_argument("--ray-address", default=None)

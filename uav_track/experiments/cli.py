@@ -89,15 +89,15 @@ def add_cli_commands(sub: argparse._SubParsersAction) -> None:
             "--docs) with the tables and the cross-plant tables, results.csv and figures/ "
             "beside it, and OUT/reproduce.json.", 79),
         epilog="example:\n  uav-track reproduce --budget 30000 --seeds-point-mass 5 "
-               "--seeds-quadrotor 3",
+               "--seeds-quadrotor 5",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--budget", type=int, default=30_000,
                    help="env steps per run (default: 30000)")
     p.add_argument("--seeds-point-mass", type=int, default=5,
                    help="seeds 0..N-1 on the point mass (default: 5; 0 skips the plant)")
-    p.add_argument("--seeds-quadrotor", type=int, default=3,
-                   help="seeds 0..N-1 on the quadrotor (default: 3; 0 skips the plant)")
+    p.add_argument("--seeds-quadrotor", type=int, default=5,
+                   help="seeds 0..N-1 on the quadrotor (default: 5; 0 skips the plant)")
     p.add_argument("--preset", default="paper", choices=PRESETS, type=_preset,
                    help="training preset (default: paper, the paper's catch episodes)")
     p.add_argument("--docs", type=Path, default=None,

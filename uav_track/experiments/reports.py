@@ -111,7 +111,7 @@ def reproduce(
     out_dir: str | Path,
     budget: int = 30_000,
     seeds_point_mass: int = 5,
-    seeds_quadrotor: int = 3,
+    seeds_quadrotor: int = 5,
     *,
     backend: str = "local",
     workers: int | None = None,
