@@ -251,14 +251,15 @@ FAMILIES = ("helix", "accelerating_helix", "training", "heldout", "steps")
 
 def family_stat(runs: list[dict], policy: str, family: str, key: str):
     """Mean over seeds of each run's mean (over the family's targets) of ``key``; a flight
-    that failed counts as missing and is reported in the failure count."""
+    that failed (its error measured only until it left the box, which would flatter it) is
+    left out and counted in the failure count; a run whose every flight failed has no mean."""
     per_run, failed = [], 0
     for r in runs:
         fl = [f for f in r["flights"].get(policy, {}).values() if f["family"] == family]
-        if not fl:
-            continue
-        failed += sum(f["failure"] is not None for f in fl)
-        per_run.append(float(np.mean([f[key] for f in fl])))
+        done = [f[key] for f in fl if f["failure"] is None]
+        failed += len(fl) - len(done)
+        if done:
+            per_run.append(float(np.mean(done)))
     return mean_ci(per_run), failed
 
 
@@ -382,10 +383,17 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
              f"{', '.join(map(str, TUNE_SEEDS))} only); mean ± 95 % CI over seeds (t), n "
              "given. Errors are the mean distance to the target after the first "
              f"{SETTLE:g} s (m). \"fail\" counts flights that ended early (left the box); "
-             "they are left out of the means. Chatter: mean |a_k+1 - a_k| per step and axis "
+             "they are left out of the means (a cell names its n when some seeds flew no "
+             "target of the family to the end). Chatter: mean |a_k+1 - a_k| per step and axis "
              "(normalised action). Where beta has reached 0 by the end of training (the "
              "default decay ends at 20k steps), the final hybrid is the actor and its row "
-             "repeats the actor's.", ""]
+             "repeats the actor's. Agents: QAC and CQAC learn online from one env (no replay), "
+             "DDPG and CDDPG from the recipe's vector env; `sb3_td3` and `sb3_sac` are "
+             "Stable-Baselines3's TD3 and SAC with every hyperparameter at its library "
+             "default, on the DDPG rows' env (same vector env through `uav_track.sb3."
+             "SB3VecEnv`, failure term and env-step budget; SB3's defaults take one gradient "
+             "step per vector step, so a quarter of the updates per env step the recipes "
+             "give DDPG).", ""]
     lines.append("Evaluation targets (fixed in code before tuning): " + ", ".join(
         f"`{label}`" for _, label, _ in eval_targets()) + ".")
     lines.append("")
@@ -408,7 +416,9 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
                 cells, fails = [], 0
                 for fam in FAMILIES:
                     st, f = family_stat(ars, policy, fam, "mean")
-                    cells.append(st.format(3))
+                    # Fewer seeds than the row's n: some runs left the box on every target.
+                    few = f" (n={st.n})" if 1 < st.n < len(ars) else ""
+                    cells.append(st.format(3) + few if st.n else "all left the box")
                     fails += f
                 ch, _ = family_stat(ars, policy, "helix", "chatter")
                 label = {"actor": agent, "actor_last": f"{agent} *last snapshot*",
