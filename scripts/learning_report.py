@@ -182,8 +182,9 @@ def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
             obs = train_and_reset(agent, env, obs)
         wall += time.perf_counter() - t0
         done = agent.steps
-        err = fly(lambda o: agent.act(o, compensate=False), "helix", env_kwargs)["mean"]
-        point = {"steps": done, "wall_s": wall, "actor_helix": err}
+        helix = fly(lambda o: agent.act(o, compensate=False), "helix", env_kwargs)
+        point = {"steps": done, "wall_s": wall, "actor_helix": helix["mean"],
+                 "actor_helix_failure": helix["failure"]}
         if select:
             t1 = time.perf_counter()
             point["validation"] = validate(lambda o: agent.act(o, compensate=False),
@@ -193,7 +194,7 @@ def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
                 best = (point["validation"], done, copy.deepcopy(agent.actor.state_dict()))
         curve.append(point)
         print(f"  {recipe}/{plant}/{algo} seed {seed}: {done} steps, {wall:.0f} s, actor "
-              f"helix {err:.4f} m" + (f", validation {point['validation']:.4f} m"
+              f"helix {helix['mean']:.4f} m" + (f", validation {point['validation']:.4f} m"
                                       if select else ""), flush=True)
     flights = {}
     if select:
@@ -230,8 +231,9 @@ def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
         t0 = time.perf_counter()
         model.learn(min(eval_every, steps - model.num_timesteps), reset_num_timesteps=False)
         wall += time.perf_counter() - t0
+        helix = fly(policy, "helix", env_kwargs)
         curve.append({"steps": model.num_timesteps, "wall_s": wall,
-                      "actor_helix": fly(policy, "helix", env_kwargs)["mean"]})
+                      "actor_helix": helix["mean"], "actor_helix_failure": helix["failure"]})
     venv.close()
     return {"recipe": recipe, "plant": plant, "agent": f"sb3_{algo}", "seed": seed,
             "steps": model.num_timesteps, "train_wall_s": wall, "num_envs": cfg.num_envs,
@@ -268,8 +270,11 @@ def ref_value(refs: dict, name: str, family: str, key: str) -> float:
 
 
 def first_reach(run: dict, threshold: float) -> dict | None:
-    """The first curve point whose actor-alone helix error is <= ``threshold`` m."""
-    return next((c for c in run["curve"] if c["actor_helix"] <= threshold), None)
+    """The first curve point whose actor-alone helix flight stayed in the box with an error
+    <= ``threshold`` m (records written before the curve kept the flight's failure count
+    every point as completed)."""
+    return next((c for c in run["curve"] if c["actor_helix"] <= threshold
+                 and c.get("actor_helix_failure") is None), None)
 
 
 def reach_median(rs: list[dict], threshold: float) -> tuple[float | None, int, int]:

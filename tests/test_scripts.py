@@ -122,3 +122,26 @@ def test_actor_bias_probes_bias_and_gain_per_axis(tmp_path):
     data = json.loads(out.read_text())
     assert len(data["bias_abs"]) == len(data["gain_per_m"]) == 3
     assert all(b >= 0 for b in data["bias_abs"]) and data["helix"]["mean"] > 0
+
+
+def test_learning_report_time_to_accuracy_skips_helix_flights_that_left_the_box():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("learning_report",
+                                                  SCRIPTS / "learning_report.py")
+    lr = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lr)
+    # A flight that left the box after a few good seconds has a small error over those
+    # seconds: it must not count as reaching the threshold.
+    curve = [{"steps": 10, "wall_s": 1.0, "actor_helix": 0.01,
+              "actor_helix_failure": "out_of_bounds"},
+             {"steps": 20, "wall_s": 2.0, "actor_helix": 0.04, "actor_helix_failure": None}]
+    assert lr.first_reach({"curve": curve}, 0.05)["steps"] == 20
+    assert lr.first_reach({"curve": curve[:1]}, 0.05) is None
+    # A family mean leaves out flights that left the box; a run with none completed has none.
+    fl = {"a": {"family": "heldout", "mean": 0.1, "failure": None},
+          "b": {"family": "heldout", "mean": 0.01, "failure": "out_of_bounds"}}
+    runs = [{"flights": {"actor": fl}},
+            {"flights": {"actor": {"b": fl["b"]}}}]
+    st, failed = lr.family_stat(runs, "actor", "heldout", "mean")
+    assert (st.n, st.mean, failed) == (1, 0.1, 2)
