@@ -31,7 +31,7 @@ BENCHES = {
     "vs_sb3": ["bench_vs_sb3.py", "--steps", "2000"],
     "update": ["bench_update.py"],
     "parallel": ["bench_parallel.py", "--steps", "2048"],
-    "tta_agent": ["time_to_accuracy.py", "--eval-every", "2000"],
+    "tta_agent": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "agent"],
     "tta_actor_1env": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "actor",
                        "--max-steps", "60000", "--seeds", "3", "4", "5"],
     "tta_actor": ["time_to_accuracy.py", "--eval-every", "2000", "--policy", "actor",
