@@ -386,9 +386,9 @@ def test_cross_plant_flight_takes_only_the_options_of_its_plant(tmp_path):
 def test_reproduce_with_a_budget_too_small_for_any_criterion(budget, seeds, tmp_path,
                                                              monkeypatch, capsys):
     # No paper-preset episode ends within these budgets (at 200 steps OU noise already drives
-    # some out of the box): nothing reaches a
-    # criterion and no step can be timed. It used to end in a TypeError in check_claims, and
-    # again on every rerun; now it is a table that says "not reached" and verdicts that say why.
+    # some out of the box): nothing reaches a criterion and no step can be timed. It used to
+    # end in a TypeError in check_claims, and again on every rerun; now it is a table that
+    # says "not reached" and verdicts that say why.
     from uav_track.cli import main
 
     monkeypatch.chdir(tmp_path)

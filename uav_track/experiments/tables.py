@@ -90,8 +90,7 @@ def run_metrics(record: RunRecord | Mapping[str, Any]) -> dict[str, Any]:
     train = record.train
     out: dict[str, Any] = {
         k: None if train is None else getattr(train, k)
-        for k in ("steps_to_first_success", "wall_to_first_success_s", "longest_episode",
-                  "ms_per_step", "steps_to_criterion", "wall_to_criterion_s")}
+        for k in (*POLICY_NEUTRAL, "steps_to_criterion", "wall_to_criterion_s")}
     for k in ("steps_to_criterion", "wall_to_criterion_s"):
         if not record.compensated:  # no C-Net: the agent's evaluations are the actor's
             out[f"actor_{k}"] = out[k]
