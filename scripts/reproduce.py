@@ -1,11 +1,11 @@
 """Check the paper's four claims on this implementation and write docs/results.md.
 
-Trains QAC, DDPG, CQAC and CDDPG on the point mass and the quadrotor (one run per seed, each in
-``--out``; an interrupted reproduction resumes), evaluates them and the reference controller,
-prints the verdicts and the wall time, and writes the verdicts as JSON (``--json``). The
-thresholds are the constants of ``uav_track/experiments/claims.py``. The page goes to the
-shipped ``docs/results.md`` unless ``--docs`` says otherwise (``uav-track reproduce`` writes
-under ``runs/``).
+Trains QAC, DDPG, CQAC and CDDPG on every rung of the plant ladder (or ``--plants``; one run
+per seed, each in ``--out``; an interrupted reproduction resumes), evaluates them and the
+reference controllers, prints the verdicts and the wall time, and writes the verdicts as JSON
+(``--json``). The thresholds are the constants of ``uav_track/experiments/claims.py``. The
+page goes to the shipped ``docs/results.md`` unless ``--docs`` says otherwise (``uav-track
+reproduce`` writes under ``runs/``).
 
     python scripts/reproduce.py --budget 30000 --json reproduce.json
     python scripts/reproduce.py --budget 30000 --backend ray --ray-address auto
@@ -21,29 +21,35 @@ import time
 from pathlib import Path
 
 from uav_track import experiments as ex
+from uav_track.experiments.cli import add_reproduce_seed_args, reproduce_seed_args
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--budget", type=int, default=30_000, help="env steps per run")
-    parser.add_argument("--seeds-point-mass", type=int, default=5)
-    parser.add_argument("--seeds-quadrotor", type=int, default=5)
-    parser.add_argument("--preset", default="paper", choices=ex.PRESETS)
-    parser.add_argument("--backend", default="local", choices=ex.BACKENDS)
-    parser.add_argument("--ray-address", default=None)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--budget", type=int, default=30_000,
+                        help="env steps per run (default: 30000)")
+    add_reproduce_seed_args(parser)
+    parser.add_argument("--preset", default="paper", choices=ex.PRESETS,
+                        help="training preset (default: paper)")
+    parser.add_argument("--backend", default="local", choices=ex.BACKENDS,
+                        help="local process pool (default) or ray")
+    parser.add_argument("--ray-address", default=None,
+                        help="Ray cluster address (default: a local instance)")
     parser.add_argument("--workers", type=int, default=None,
-                        help="local processes (default one per core; 0: this process)")
-    parser.add_argument("--out", type=Path, default=REPO / "runs" / "reproduce")
-    parser.add_argument("--docs", type=Path, default=REPO / "docs" / "results.md")
+                        help="local processes or Ray CPUs (default one per core; 0: this "
+                        "process)")
+    parser.add_argument("--out", type=Path, default=REPO / "runs" / "reproduce",
+                        help="run folders (default: runs/reproduce)")
+    parser.add_argument("--docs", type=Path, default=REPO / "docs" / "results.md",
+                        help="page to write (default: docs/results.md)")
     parser.add_argument("--json", type=Path, default=None, help="write the verdicts here")
     args = parser.parse_args(argv)
 
     t0 = time.perf_counter()
     try:
-        res = ex.reproduce(args.out, args.budget, args.seeds_point_mass, args.seeds_quadrotor,
+        res = ex.reproduce(args.out, args.budget, reproduce_seed_args(args),
                            backend=args.backend, workers=args.workers,
                            ray_address=args.ray_address, preset=args.preset,
                            docs_path=args.docs, progress=True)

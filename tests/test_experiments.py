@@ -325,7 +325,13 @@ def test_cli_help(command, capsys):
     (["compare", "--workers", "-1"], "--workers"),
     (["compare", "--ray-address", "auto"], "--backend ray"),
     (["compare", "--steps", "0"], "--steps"),
-    (["reproduce", "--seeds-point-mass", "0", "--seeds-quadrotor", "0"], "nothing to run"),
+    (["reproduce", "--seeds", "0"], "nothing to run"),
+    (["reproduce", "--plants", "point_mass", "quadrotor", "--seeds-point-mass", "0",
+      "--seeds-quadrotor", "0"], "nothing to run"),
+    (["reproduce", "--seeds", "-1"], "--seeds must be >= 0"),
+    (["reproduce", "--plants", "point_mass", "--seeds-quadrotor", "2"],
+     "--seeds-quadrotor 2 names a plant that --plants leaves out"),
+    (["reproduce", "--plants", "point_mass", "point_mass"], "repeated plants"),
 ])
 def test_cli_bad_input_raises_value_error(argv, match, tmp_path):
     args = _parser().parse_args(argv + ["--out", os.fspath(tmp_path)])
@@ -351,15 +357,40 @@ def test_cross_plant_table_is_rung_by_rung():
         flights = {p: {"helix": {"pos_err_mean": 0.1 * (i + 1) + 0.01 * j, "completed": True}}
                    for j, p in enumerate(LADDER)}
         records.append({"status": "ok", "spec": spec.to_dict(), "train": None, "eval": flights})
+    for spec in (s for s in specs if not s.trained):  # each reference flies its own plant
+        err = {"reference": 0.5, "reference-pid": 0.4}[spec.algo] + LADDER.index(spec.plant)
+        records.append({"status": "ok", "spec": spec.to_dict(), "train": None, "eval": {
+            spec.plant: {"helix": {"pos_err_mean": err, "completed": True}}}})
     md = ex.cross_plant_markdown(records)
     header, _, *rows = md.split("\n\n")[1].splitlines()
-    assert header.count("flown on") == 3 and len(rows) == 3
+    assert header.count("flown on") == 3 and len(rows) == 5
     assert rows[1].startswith("| trained on quadrotor ideal | 0.2 (n=1) | 0.21 (n=1) | 0.22")
+    assert rows[3] == "| PD+FF reference | 0.5 (n=1) | 1.5 (n=1) | 2.5 (n=1) |"
+    assert rows[4] == "| PID+FF reference | 0.4 (n=1) | 1.4 (n=1) | 2.4 (n=1) |"
     # result.json files of an older version (cross_eval: fly the other plant) stay readable.
     old = dict(records[0]["spec"], cross_eval=True)
     del old["cross_plants"]
     assert ex.RunSpec.from_dict(old).cross_plants == ("quadrotor",)
     assert ex.RunRecord.from_json(records[0]).to_json() == records[0]
+
+
+def test_reproduction_covers_the_ladder_and_keeps_the_two_plant_runs():
+    ladder = ex.reproduce_specs("/tmp/x", 100, ex.reproduce_seeds(5))
+    trained = [s for s in ladder if s.trained]
+    assert len(trained) == 4 * 4 * 5 and len(ladder) == len(trained) + 2 * 4
+    assert {(s.plant, s.cross_plants) for s in ladder} == {
+        (p, tuple(q for q in ex.PLANTS if q != p)) for p in ex.PLANTS}
+    # point mass + quadrotor: the runs (and run folders) of the two-plant reproduction before
+    # the ladder, so its finished runs are read back, not trained again.
+    pair = ex.reproduce_specs("/tmp/x", 100, ex.reproduce_seeds(
+        {"point_mass": 2, "quadrotor": 1}))
+    before = [s for p in ("point_mass", "quadrotor") for s in ex.make_grid(
+        "/tmp/x", ex.ALGOS, [p], list(range(2 if p == "point_mass" else 1)), 100,
+        preset="paper")]
+    assert pair == before
+    assert ex.reproduce_seeds(3, ["quadrotor", "point_mass"]) == {"point_mass": 3, "quadrotor": 3}
+    with pytest.raises(ValueError, match="unknown plant 'moon'"):
+        ex.reproduce_seeds({"moon": 1})
 
 
 def test_cross_plant_flight_takes_only_the_options_of_its_plant(tmp_path):
@@ -392,8 +423,8 @@ def test_reproduce_with_a_budget_too_small_for_any_criterion(budget, seeds, tmp_
     from uav_track.cli import main
 
     monkeypatch.chdir(tmp_path)
-    argv = ["reproduce", "--budget", str(budget), "--seeds-point-mass", seeds,
-            "--seeds-quadrotor", "0", "--workers", "2"]
+    argv = ["reproduce", "--budget", str(budget), "--plants", "point_mass", "--seeds", seeds,
+            "--workers", "2"]
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert out.count("NOT REPRODUCED") == 5 and "not measured: no training episode" in out
@@ -410,8 +441,9 @@ def test_reproduce_and_compare_write_where_they_are_told(tmp_path, monkeypatch):
     from uav_track.cli import main
 
     monkeypatch.chdir(tmp_path)
-    assert main(["reproduce", "--budget", "10", "--seeds-point-mass", "1", "--seeds-quadrotor",
-                 "0", "--workers", "0", "--out", "a", "--docs", "pages/r.md"]) == 0
+    assert main(["reproduce", "--budget", "10", "--plants", "point_mass", "quadrotor",
+                 "--seeds-point-mass", "1", "--seeds-quadrotor", "0", "--workers", "0", "--out",
+                 "a", "--docs", "pages/r.md"]) == 0
     assert (tmp_path / "a" / "reproduce.json").exists() and (tmp_path / "pages/r.md").exists()
     assert (tmp_path / "pages" / "r.csv").exists() and (tmp_path / "pages" / "figures").is_dir()
     assert not (tmp_path / "a" / "results.md").exists() and not (tmp_path / "docs").exists()

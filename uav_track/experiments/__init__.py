@@ -76,7 +76,14 @@ from uav_track.experiments.records import (
     training_summary,
 )
 from uav_track.experiments.reference import REFERENCE
-from uav_track.experiments.reports import CompareResult, ReproduceResult, compare, reproduce
+from uav_track.experiments.reports import (
+    CompareResult,
+    ReproduceResult,
+    compare,
+    reproduce,
+    reproduce_seeds,
+    reproduce_specs,
+)
 from uav_track.experiments.run import run_one
 from uav_track.experiments.runners import BACKENDS, GridResult, default_workers, run_grid
 from uav_track.experiments.stats import Stat, mean_ci, t_quantile_975
@@ -107,6 +114,7 @@ __all__ = [
     "TrainSummary", "add_cli_commands", "build_config", "check_claims", "compare",
     "cross_plant_markdown", "default_workers", "format_verdicts", "grid_figures", "load_record",
     "make_grid", "mean_ci", "override_tag", "parse_overrides", "parse_value", "reproduce",
-    "results_markdown", "run_grid", "run_metrics", "run_one", "summarize", "summary_text",
-    "t_quantile_975", "training_summary", "write_results_csv",
+    "reproduce_seeds", "reproduce_specs", "results_markdown", "run_grid", "run_metrics",
+    "run_one", "summarize", "summary_text", "t_quantile_975", "training_summary",
+    "write_results_csv",
 ]

@@ -81,23 +81,21 @@ def add_cli_commands(sub: argparse._SubParsersAction) -> None:
         "reproduce",
         help="check the paper's four claims and write their results page",
         description=textwrap.fill(
-            "Train QAC, DDPG, CQAC and CDDPG on the point mass and the quadrotor, evaluate them "
-            "and the reference controller, and check the paper's four claims (efficiency and "
-            "stability, equal cost per step, ~70 % fewer steps, ~50 % lower error; the third "
-            "read twice, so five verdicts per plant), judged on the actor alone, against "
-            "thresholds fixed in uav_track/experiments/claims.py. Writes OUT/results.md (or "
-            "--docs) with the tables and the cross-plant tables, results.csv and figures/ "
+            "Train QAC, DDPG, CQAC and CDDPG on every rung of the plant ladder (or --plants), "
+            "evaluate them and the two reference controllers, fly every final policy on every "
+            "rung, and check the paper's four claims per rung (efficiency and stability, equal "
+            "cost per step, ~70 % fewer steps, ~50 % lower error; the third read twice, so five "
+            "verdicts per plant), judged on the actor alone, against thresholds fixed in "
+            "uav_track/experiments/claims.py. Writes OUT/results.md (or --docs) with the "
+            "tables and the train-on-rung x fly-on-rung tables, results.csv and figures/ "
             "beside it, and OUT/reproduce.json.", 79),
-        epilog="example:\n  uav-track reproduce --budget 30000 --seeds-point-mass 5 "
-               "--seeds-quadrotor 5",
+        epilog="examples:\n  uav-track reproduce --budget 30000 --seeds 5\n"
+               "  uav-track reproduce --plants point_mass quadrotor --seeds-quadrotor 3",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--budget", type=int, default=30_000,
                    help="env steps per run (default: 30000)")
-    p.add_argument("--seeds-point-mass", type=int, default=5,
-                   help="seeds 0..N-1 on the point mass (default: 5; 0 skips the plant)")
-    p.add_argument("--seeds-quadrotor", type=int, default=5,
-                   help="seeds 0..N-1 on the quadrotor (default: 5; 0 skips the plant)")
+    add_reproduce_seed_args(p)
     p.add_argument("--preset", default="paper", choices=PRESETS, type=_preset,
                    help="training preset (default: paper, the paper's catch episodes)")
     p.add_argument("--docs", type=Path, default=None,
@@ -158,16 +156,45 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return _report_failures(res.grid.failed)
 
 
+def add_reproduce_seed_args(p: argparse.ArgumentParser) -> None:
+    """--plants, --seeds and one --seeds-PLANT per rung (read by :func:`reproduce_seed_args`)."""
+    p.add_argument("--plants", nargs="+", default=list(PLANTS), choices=PLANTS,
+                   metavar="PLANT", help=f"plants, from {', '.join(PLANTS)} (default: all)")
+    p.add_argument("--seeds", type=int, default=5,
+                   help="seeds 0..N-1 on every plant (default: 5)")
+    for plant in PLANTS:
+        p.add_argument(f"--seeds-{plant.replace('_', '-')}", type=int, default=None,
+                       metavar="N", help=f"seeds on the {plant.replace('_', ' ')} instead of "
+                       "--seeds (0 skips it)")
+
+
+def reproduce_seed_args(args: argparse.Namespace) -> dict[str, int]:
+    """Seeds per plant from --plants, --seeds and the --seeds-PLANT flags, checked before
+    reproduce lists the runs."""
+    if len(set(args.plants)) != len(args.plants):
+        raise ValueError(f"repeated plants in --plants {' '.join(args.plants)}")
+    seeds = {}
+    for plant in PLANTS:
+        flag = f"--seeds-{plant.replace('_', '-')}"
+        given = getattr(args, f"seeds_{plant}")
+        if given and plant not in args.plants:
+            raise ValueError(f"{flag} {given} names a plant that --plants leaves out")
+        n, name = (args.seeds, "--seeds") if given is None else (given, flag)
+        if n < 0:
+            raise ValueError(f"{name} must be >= 0, got {n}")
+        if n > MAX_GRID_RUNS:
+            raise ValueError(f"{name} {n} is more than the {MAX_GRID_RUNS} runs a grid may have")
+        if plant in args.plants:
+            seeds[plant] = n
+    return seeds
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     _check_backend_args(args)
     if not 1 <= args.budget <= MAX_STEPS:
         raise ValueError(f"--budget must be in [1, {MAX_STEPS:_}], got {args.budget}")
-    for plant in ("point_mass", "quadrotor"):  # before reproduce lists the seeds
-        n = getattr(args, f"seeds_{plant}")
-        if n > MAX_GRID_RUNS:
-            raise ValueError(f"--seeds-{plant.replace('_', '-')} {n} is more than the "
-                             f"{MAX_GRID_RUNS} runs a grid may have")
-    res = reproduce(args.out, args.budget, args.seeds_point_mass, args.seeds_quadrotor,
+    seeds = reproduce_seed_args(args)
+    res = reproduce(args.out, args.budget, seeds,
                     backend=args.backend, workers=args.workers, ray_address=args.ray_address,
                     preset=args.preset, docs_path=args.docs, progress=True)
     print(format_verdicts(res.verdicts))

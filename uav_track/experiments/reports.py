@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import textwrap
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -37,7 +38,7 @@ from uav_track.experiments.tables import (
     summarize,
     write_results_csv,
 )
-from uav_track.names import ALGORITHMS
+from uav_track.names import ALGORITHMS, PLANTS
 
 
 # ------------------------------------------------------------------------------ compare
@@ -103,16 +104,53 @@ class ReproduceResult:
         }
 
 
-REPRODUCE_PLANTS = ("point_mass", "quadrotor")
-"""The plants of the paper's claims, in the order of the seed counts."""
+REPRODUCE_PLANTS = PLANTS
+"""The plants a reproduction trains on by default: the whole ladder, point mass first."""
+
+
+def reproduce_seeds(seeds: int | Mapping[str, int] = 5,
+                    plants: Sequence[str] = REPRODUCE_PLANTS) -> dict[str, int]:
+    """Seeds per plant of a reproduction: ``seeds`` for every one of ``plants``, or a mapping
+    plant -> seeds (0 skips that plant). Raises ValueError for an unknown plant, a count
+    below 0 or nothing to run."""
+    if isinstance(seeds, Mapping):
+        counts = dict(seeds)
+    else:
+        if not plants:
+            raise ValueError("give at least one plant")
+        counts = dict.fromkeys(plants, seeds)
+    for plant, n in counts.items():
+        if plant not in PLANTS:
+            raise ValueError(f"unknown plant {plant!r}; choose from {', '.join(PLANTS)}")
+        if not (isinstance(n, int) and not isinstance(n, bool) and n >= 0):
+            raise ValueError(f"seeds on {plant} must be an int >= 0, got {n!r}")
+    if not any(counts.values()):
+        raise ValueError("nothing to run: every seed count is 0")
+    return {p: counts[p] for p in PLANTS if counts.get(p)}
+
+
+def reproduce_specs(out_dir: str | Path, budget: int, seeds: Mapping[str, int],
+                    preset: str = "paper") -> list[RunSpec]:
+    """The runs of a reproduction: the four agents on seeds ``0 .. n-1`` of each plant, and
+    the references once per plant; every run flies the helix on the other plants as well (a
+    one-plant reproduction: on :func:`~uav_track.experiments.grid.default_cross_plant`)."""
+    specs: list[RunSpec] = []
+    for plant, n in seeds.items():
+        for spec in make_grid(out_dir, ALGORITHMS, [plant], list(range(n)), budget,
+                              preset=preset):
+            if len(seeds) > 1:
+                spec = dataclasses.replace(
+                    spec, cross_plants=tuple(p for p in seeds if p != plant))
+            specs.append(spec)
+    return specs
 
 
 def reproduce(
     out_dir: str | Path,
     budget: int = 30_000,
-    seeds_point_mass: int = 5,
-    seeds_quadrotor: int = 5,
+    seeds: int | Mapping[str, int] = 5,
     *,
+    plants: Sequence[str] = REPRODUCE_PLANTS,
     backend: str = "local",
     workers: int | None = None,
     ray_address: str | None = None,
@@ -120,26 +158,19 @@ def reproduce(
     docs_path: str | Path | None = None,
     progress: bool = False,
 ) -> ReproduceResult:
-    """Train the four agents on both plants, check the paper's four claims, write results.md.
+    """Train the four agents on the plants, check the paper's four claims, write results.md.
 
-    ``budget`` env steps per run; seeds ``0 .. n-1`` per plant (0 skips that plant). The page
-    goes to ``docs_path`` (default ``out_dir/results.md``; relative paths are taken from the
-    working directory), with results.csv and ``figures/`` beside it. ``preset`` "paper" is the
-    paper's protocol (catch episodes, paper reward and state); "tracking" the tracking-oriented
-    training.
+    ``budget`` env steps per run; seeds ``0 .. n-1`` on each of ``plants`` (default the whole
+    ladder), or a mapping plant -> n (0 skips that plant). Every final policy flies the helix
+    on every other plant of the reproduction as well (the train-on-rung x fly-on-rung
+    tables). The page goes to ``docs_path`` (default ``out_dir/results.md``; relative paths
+    are taken from the working directory), with results.csv and ``figures/`` beside it.
+    ``preset`` "paper" is the paper's protocol (catch episodes, paper reward and state);
+    "tracking" the tracking-oriented training.
     """
     t0 = time.perf_counter()
-    seeds = dict(zip(REPRODUCE_PLANTS, (seeds_point_mass, seeds_quadrotor), strict=True))
-    for plant, n in seeds.items():
-        if not (isinstance(n, int) and n >= 0):
-            raise ValueError(f"seeds_{plant} must be an int >= 0, got {n!r}")
-    if not any(seeds.values()):
-        raise ValueError("nothing to run: both seed counts are 0")
-    specs: list[RunSpec] = []
-    for plant, n in seeds.items():
-        if n:
-            specs += make_grid(out_dir, ALGORITHMS, [plant], list(range(n)), budget,
-                               preset=preset)
+    seeds = reproduce_seeds(seeds, plants)
+    specs = reproduce_specs(out_dir, budget, seeds, preset)
     grid = run_grid(specs, backend=backend, workers=workers, ray_address=ray_address,
                     progress=progress)
     rows = summarize(grid.records)
@@ -155,6 +186,16 @@ def reproduce(
     result = ReproduceResult(verdicts, rows, grid, docs, wall)
     atomic_write_json(Path(out_dir) / "reproduce.json", result.to_dict())
     return result
+
+
+def _seed_counts_text(seeds: Mapping[str, int]) -> str:
+    """"5 seeds on `point_mass`, 3 on `quadrotor`" or "5 seeds on each of `point_mass`, ..."."""
+    names = [f"`{p}`" for p in seeds]
+    counts = list(seeds.values())
+    if len(set(counts)) == 1 and len(seeds) > 1:
+        return f"{counts[0]} seeds (0, 1, ...) on each of " + ", ".join(names)
+    return ", ".join(f"{n} {'seeds (0, 1, ...) ' if i == 0 else ''}on {name}"
+                     for i, (n, name) in enumerate(zip(counts, names, strict=True)))
 
 
 _CAP_NOTE = (" The paper preset has no cap shorter than its targets (60 s, 1200 steps), as "
@@ -180,7 +221,10 @@ def _reproduce_markdown(rows: Sequence[GroupSummary], verdicts: Sequence[ClaimVe
             fig_lines.append(f"![{p.stem}]({rel})")
         fig_lines.append("")
     n_failed = len(grid.failed)
-    n_pm, n_quad = seeds["point_mass"], seeds["quadrotor"]
+    header = textwrap.fill(
+        f"- budget: {budget} env steps per run; preset `{preset}`; {_seed_counts_text(seeds)} "
+        f"({len(grid.specs)} runs including the reference controllers, {n_failed} failed); "
+        f"backend `{backend}`; wall time {wall:.0f} s.", 95, subsequent_indent="  ")
     cap_note = _CAP_NOTE if preset == "paper" else ""
     return f"""# Reproduction of the paper's claims
 
@@ -188,9 +232,7 @@ Generated by `uav_track.experiments.reproduce` (`python scripts/reproduce.py` or
 `uav-track reproduce`); do not edit by hand. Paper: Wu et al., *A State-Compensated Deep
 Deterministic Policy Gradient Algorithm for UAV Trajectory Tracking*, Machines 2022.
 
-- budget: {budget} env steps per run; preset `{preset}`; {n_pm} seeds (0, 1, ...) on the point
-  mass and {n_quad} on the quadrotor ({len(grid.specs)} runs including the reference
-  controller, {n_failed} failed); backend `{backend}`; wall time {wall:.0f} s.
+{header}
 - Every number is a mean over seeds with its 95 % confidence interval (t-distribution);
   "n=1" marks a single value (the reference controller is deterministic given the seed and is
   flown once per plant).
@@ -245,7 +287,9 @@ Thresholds, fixed as constants in `uav_track/experiments/claims.py` before any r
 {results_markdown(rows)}
 ## Cross-plant evaluation
 
-Each agent trained on one plant and flown on the helix on both.
+Each agent trained on one plant (rows) and its final policy flown on the helix (eval seed
+{EVAL_SEED}) on every plant (columns); the PD+FF and PID+FF rows are the references flown on
+each plant, on its nominal model.
 
 {cross_plant_markdown(grid.records)}
 ## Figures

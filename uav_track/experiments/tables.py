@@ -253,16 +253,23 @@ def write_results_csv(rows: Sequence[GroupSummary], path: str | Path) -> Path:
 
 def cross_plant_markdown(records: Sequence[RunRecord | Mapping[str, Any]]) -> str:
     """Per agent, trained on (rows) x flown on (columns): the helix composite error (m); for
-    CQAC/CDDPG one table of the actor alone and one of the hybrid.
+    CQAC/CDDPG one table of the actor alone and one of the hybrid. The reference controllers
+    of the grid are rows too, each flown on every plant it has a run on ("-" elsewhere).
 
     With several plants in a grid that is every rung x every rung; a one-plant grid flies its
     policies on one other plant as well.
     """
-    ok = [r for r in as_records(records) if r.ok and r.spec.trained and r.spec.cross_plants]
+    records = as_records(records)
+    ok = [r for r in records if r.ok and r.spec.trained and r.spec.cross_plants]
     if not ok:
         return "No finished agent runs with cross-plant evaluation.\n"
     trained_on = [p for p in PLANTS if any(r.spec.plant == p for r in ok)]
     flown_on = [p for p in PLANTS if any(p in r.flights for r in ok)]
+    refs = [r for r in records if r.ok and not r.spec.trained]
+    ref_rows = [[reference.LABELS[algo]] + [_flight_cell([
+        f for r in refs if r.spec.algo == algo and r.spec.plant == flown
+        and (f := r.flight(flown, CROSS_TRAJECTORY)) is not None]) for flown in flown_on]
+        for algo in reference.REFERENCES if any(r.spec.algo == algo for r in refs)]
     parts = []
     for algo in dict.fromkeys(r.spec.algo for r in ok):
         policies = ((("actor", f"{ACTOR_LABEL}, "), ("hybrid", f"{HYBRID_LABEL}, "))
@@ -274,6 +281,7 @@ def cross_plant_markdown(records: Sequence[RunRecord | Mapping[str, Any]]) -> st
                 cells = [_flight_cell([f for r in recs if (f := r.flight(
                     flown, CROSS_TRAJECTORY, policy)) is not None]) for flown in flown_on]
                 body.append([f"trained on {_plant_text(trained)}"] + cells)
+            body += ref_rows
             parts.append(f"**{algo.upper()}** ({what}helix composite error, m)\n\n" + md_table(
                 ["", *(f"flown on {_plant_text(p)}" for p in flown_on)], body))
     return "\n\n".join(parts) + "\n"
