@@ -145,3 +145,48 @@ def test_learning_report_time_to_accuracy_skips_helix_flights_that_left_the_box(
             {"flights": {"actor": {"b": fl["b"]}}}]
     st, failed = lr.family_stat(runs, "actor", "heldout", "mean")
     assert (st.n, st.mean, failed) == (1, 0.1, 2)
+
+
+def _write_runs(folder: Path, plants: list[str], err: float = 0.2) -> None:
+    from uav_track import experiments as ex
+
+    for spec in ex.make_grid(folder, ["ddpg"], plants, [0, 1], 100, preset="paper"):
+        flights = {p: {"helix": {"pos_err_mean": err + spec.seed, "completed": True}}
+                   for p in (spec.plant, *spec.cross_plants)}
+        train = {"episodes": 3, "episode_steps": 33.0, "train_wall_s": 1.0 + len(plants),
+                 "ms_per_step": 1.0 + len(plants), "steps_to_first_success": 50.0,
+                 "wall_to_first_success_s": 0.5 * len(plants), "steps_to_criterion": None,
+                 "wall_to_criterion_s": None, "n_evals": 2} if spec.trained else None
+        Path(spec.run_dir).mkdir(parents=True)
+        (Path(spec.run_dir) / ex.RESULT_FILE).write_text(json.dumps(
+            {"status": "ok", "spec": spec.to_dict(), "train": train, "eval": flights}))
+
+
+def test_compare_backends_tells_clock_differences_from_seeded_ones(tmp_path):
+    # The same runs, one folder with a second plant (other cross flights, other clock
+    # readings): nothing seeded differs. Then one helix error moves by 1e-9 m, below the
+    # tables' rounding: the run is named and the exit status says so; by 0.05 m: its table too.
+    a, b = tmp_path / "local", tmp_path / "ray"
+    _write_runs(a, ["point_mass"])
+    _write_runs(b, ["point_mass", "quadrotor"])
+    out = tmp_path / "c.json"
+    res = run("compare_backends.py", str(a), str(b), "--json", str(out))
+    assert res.returncode == 0, res.stdout + res.stderr
+    r = json.loads(out.read_text())
+    assert r["matched_runs"] == 4 and r["plants"] == ["point_mass"]  # 2 seeds + 2 references
+    assert not r["runs_with_different_seeded_numbers"] and not r["tables_different"]
+    assert "Time per training step (ms)" in r["wall_clock_tables"]
+    path = b / "point_mass" / "ddpg" / "seed1" / "result.json"
+    data = json.loads(path.read_text())
+    data["eval"]["point_mass"]["helix"]["pos_err_mean"] += 1e-9
+    path.write_text(json.dumps(data))
+    res = run("compare_backends.py", str(a), str(b), "--json", str(out))
+    r = json.loads(out.read_text())
+    assert res.returncode == 1 and r["runs_with_different_seeded_numbers"] == [
+        "point_mass/ddpg/1"]
+    assert not r["tables_different"]
+    data["eval"]["point_mass"]["helix"]["pos_err_mean"] += 0.05
+    path.write_text(json.dumps(data))
+    res = run("compare_backends.py", str(a), str(b), "--json", str(out))
+    r = json.loads(out.read_text())
+    assert res.returncode == 1 and "Helix composite position error (m)" in r["tables_different"]
