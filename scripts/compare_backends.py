@@ -13,7 +13,7 @@ Writes ``--json`` (default runs/bench/compare_backends.json) and ``--doc`` (a ma
 and prints the page. Exit status 1 when a seeded number differs.
 
     python scripts/compare_backends.py runs/reproduce runs/reproduce-ladder-ray \\
-        --labels "local pool" "Ray" --doc docs/backends.md
+        --labels "local pool" "Ray" --doc docs/backends.md --commands "..." "..."
 """
 
 from __future__ import annotations
@@ -79,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=REPO / "runs" / "bench" /
                         "compare_backends.json", help="results file")
     parser.add_argument("--doc", type=Path, default=None, help="also write the page here")
+    parser.add_argument("--commands", nargs=2, default=None, metavar=("A", "B"),
+                        help="the commands that made the two folders, for the page")
     args = parser.parse_args(argv)
     for folder in (args.a, args.b):
         if not folder.is_dir():
@@ -118,7 +120,14 @@ def main(argv: list[str] | None = None) -> int:
         "verdicts_different": diff_verdicts,
         "wall_time_s": {labels[0]: ja.get("wall_time_s"), labels[1]: jb.get("wall_time_s")},
         "n_runs": {labels[0]: ja.get("n_runs"), labels[1]: jb.get("n_runs")},
+        "flights_per_matched_run": {
+            label: sum(len(t) for k in keys for fl in (recs[k].flights, recs[k].actor_flights)
+                       for t in fl.values()) / len(keys)
+            for label, recs in zip(labels, (ra, rb), strict=True)},
+        "matched_run_time_s": {label: sum(recs[k].wall_time_s or 0.0 for k in keys)
+                               for label, recs in zip(labels, (ra, rb), strict=True)},
         "machine": platform.platform(), "python": platform.python_version(),
+        "commands": args.commands,
     }
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
@@ -155,8 +164,16 @@ def render(r: dict[str, Any]) -> str:
         + (f" ({'; '.join(r['verdicts_different'])})" if r["verdicts_different"] else "") + ".",
         f"- Clock tables, expected to differ: {'; '.join(r['wall_clock_tables']) or 'none'}.",
         f"- Wall time of the whole reproduction, {la}: {per_run(la)}; {lb}: {per_run(lb)}.",
+        f"- Time inside the matched runs (sum of each run's own wall time, training and its "
+        f"flights): {la} {r['matched_run_time_s'][la]:.0f} s, {lb} "
+        f"{r['matched_run_time_s'][lb]:.0f} s; evaluation flights per matched run: {la} "
+        f"{r['flights_per_matched_run'][la]:.1f}, {lb} {r['flights_per_matched_run'][lb]:.1f} "
+        "(a run flies the helix on every other plant of its reproduction).",
         "",
     ]
+    if r.get("commands"):
+        lines += ["Made by:", "", *(f"- {label}: `{cmd}`" for label, cmd in zip(
+            r["labels"], r["commands"], strict=True)), ""]
     return "\n".join(lines)
 
 
