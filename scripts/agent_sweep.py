@@ -12,6 +12,11 @@ reports:
   episode on, all rewards are close to zero);
 - ``final_err``: composite helix error (m, mean over t >= 5 s) of the final policy.
 
+Accuracy and final error are given twice: for the actor alone (``actor_*``, beta = 0: the
+learned policy, what the table leads with) and for the agent's action (the hybrid A + beta C
+of CQAC/CDDPG; the same flight for QAC/DDPG). Episodes are the training episodes, flown by the
+hybrid plus noise.
+
 Runs go to ``--out/<preset>/<algo>-<obs>-s<seed>``; the table is printed and written to
 ``--out/<preset>/summary.json`` (and as markdown to ``--doc``). Runs are independent, so a
 process pool runs them; finished runs are read back, so re-rendering costs nothing.
@@ -42,10 +47,11 @@ def run_one(job: dict) -> dict:
     res = resume(job["run_dir"]) if done.exists() else train(cfg)
     r = cfg.env.success_radius
     eps, evals = res.episodes, res.evals
-    first_good = accuracy = None
+    first_good = accuracy = actor_accuracy = None
     if cfg.env.task == "track":
         first_good = next((e["total_steps"] for e in eps if e["mean_distance"] < r), None)
         accuracy = next((e["step"] for e in evals if e["pos_err_mean"] < r), None)
+        actor_accuracy = next((e["step"] for e in evals if e["actor_pos_err_mean"] < r), None)
     else:
         first_good = next((e["total_steps"] for e in eps if e["success"]), None)
         k = job["streak"]
@@ -55,7 +61,9 @@ def run_one(job: dict) -> dict:
                 break
     return {**{k: job[k] for k in ("algo", "obs_mode", "seed", "preset", "steps")},
             "first_good_step": first_good, "accuracy_step": accuracy,
-            "final_err": evals[-1]["pos_err_mean"], "episodes": len(eps),
+            "actor_accuracy_step": actor_accuracy,
+            "final_err": evals[-1]["pos_err_mean"],
+            "actor_final_err": evals[-1]["actor_pos_err_mean"], "episodes": len(eps),
             "ms_per_step": float(np.mean([e["ms_per_step"] for e in eps]))}
 
 
@@ -92,9 +100,13 @@ def write_doc(args: argparse.Namespace, rows: list[dict]) -> None:
              "first successful catch (preset paper); \"accuracy\" = first periodic helix "
              f"evaluation (every {args.eval_every} steps) with mean error below r (track), or "
              f"the start of {args.streak} successful catches in a row (paper); helix error = "
-             "the final policy's mean composite error over t >= 5 s on the paper helix.", "",
-             "| agent | obs | first good (steps) | accuracy (steps) | helix error (m), per "
-             "seed | mean |", "|---|---|---|---|---|---|"]
+             "the final policy's mean composite error over t >= 5 s on the paper helix. "
+             "\"actor\" = the actor alone (beta = 0, the learned policy); \"agent\" = the "
+             "agent's action (CQAC/CDDPG: the hybrid A + beta C; QAC/DDPG: the actor). The "
+             "accuracy criterion is judged per policy; catch runs (preset paper) have one.", "",
+             "| agent | obs | first good (steps) | accuracy, actor (steps) | accuracy, agent "
+             "(steps) | helix error (m), actor, per seed | mean | helix error (m), agent, "
+             "mean |", "|---|---|---|---|---|---|---|---|"]
 
     def steps(values: list) -> str:
         return " / ".join("never" if v is None else f"{v:.0f}" for v in values)
@@ -102,10 +114,13 @@ def write_doc(args: argparse.Namespace, rows: list[dict]) -> None:
     for o in args.obs_modes:
         for a in args.algos:
             rs = [r for r in rows if r["algo"] == a and r["obs_mode"] == o]
-            errs = [r["final_err"] for r in rs]
+            actor = [r["actor_final_err"] for r in rs]
+            actor_acc = (steps([r["actor_accuracy_step"] for r in rs])
+                         if args.preset == "tracking" else "-")
             lines.append(f"| {a} | {o} | {steps([r['first_good_step'] for r in rs])} | "
-                         f"{steps([r['accuracy_step'] for r in rs])} | "
-                         f"{' / '.join(f'{e:.3f}' for e in errs)} | {np.mean(errs):.3f} |")
+                         f"{actor_acc} | {steps([r['accuracy_step'] for r in rs])} | "
+                         f"{' / '.join(f'{e:.3f}' for e in actor)} | {np.mean(actor):.3f} | "
+                         f"{np.mean([r['final_err'] for r in rs]):.3f} |")
     args.doc.parent.mkdir(parents=True, exist_ok=True)
     args.doc.write_text("\n".join(lines) + "\n")
 
@@ -139,13 +154,14 @@ def main() -> None:
         write_doc(args, rows)
     print(f"preset {args.preset}, {args.steps} steps, seeds {args.seeds} (mean±std)")
     print(f"{'agent':<6} {'obs':<6} {'first good ep':>16} {'accuracy':>16} "
-          f"{'helix err (m)':>16}  per seed")
+          f"{'actor helix err':>16} {'agent helix err':>16}  actor per seed")
     for o in args.obs_modes:
         for a in args.algos:
             rs = [r for r in rows if r["algo"] == a and r["obs_mode"] == o]
-            per_seed = " ".join(f"{r['final_err']:.3f}" for r in rs)
+            per_seed = " ".join(f"{r['actor_final_err']:.3f}" for r in rs)
             print(f"{a:<6} {o:<6} {_fmt([r['first_good_step'] for r in rs]):>16} "
                   f"{_fmt([r['accuracy_step'] for r in rs]):>16} "
+                  f"{_fmt([r['actor_final_err'] for r in rs]):>16} "
                   f"{_fmt([r['final_err'] for r in rs]):>16}  {per_seed}")
 
 

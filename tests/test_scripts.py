@@ -64,6 +64,19 @@ def test_agent_sweep_refuses_a_run_folder_of_another_budget(tmp_path):
     assert "total_steps=999" in res.stderr and "another --out" in res.stderr
 
 
+def test_agent_sweep_reports_the_actor_alone_beside_the_agent(tmp_path):
+    doc = tmp_path / "sweep.md"
+    res = run("agent_sweep.py", "--steps", "400", "--seeds", "0", "--algos", "cddpg",
+              "--obs-modes", "error", "--eval-every", "200", "--workers", "1", "--out",
+              str(tmp_path), "--doc", str(doc))
+    assert res.returncode == 0, res.stderr
+    (row,) = json.loads((tmp_path / "tracking" / "summary.json").read_text())
+    # CDDPG's two flights differ (the hybrid carries the C-Net's share), and both are shown.
+    assert row["final_err"] != row["actor_final_err"]
+    line = next(x for x in doc.read_text().splitlines() if x.startswith("| cddpg"))
+    assert f"{row['actor_final_err']:.3f}" in line and line.endswith(f"{row['final_err']:.3f} |")
+
+
 def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_references(tmp_path):
     out, doc = tmp_path / "runs", tmp_path / "docs" / "learning.md"
     res = run("learning_report.py", "--agents", "cddpg", "--seeds", "3", "--steps", "400",
