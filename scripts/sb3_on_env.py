@@ -11,6 +11,12 @@ flies five fixed targets: the paper helix, the accelerating helix and three rand
 of bounds (of 5, per training seed) and the mean helix error with its 95 % CI over seeds (a
 flight that left the box counts its error until it left).
 
+Two probes of why TD3 leaves: ``--envs worst`` replaces the failure term by the worst case
+-sqrt(300) / (1 - 0.99) (the box's diagonal, 17.3 m, as the distance forever at SB3's gamma:
+about -1732), so leaving costs as much wherever it happens; ``--algos td3-noise`` is TD3
+with the Gaussian action noise (sigma 0.1) that the RL Zoo's TD3 settings add, SB3's default
+being none. The second departs from the library defaults on purpose.
+
 Runs already in ``--out`` (same algorithm, env, seed and steps) are kept, so an interrupted
 measurement resumes. One torch thread.
 
@@ -22,28 +28,38 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import sys
 import time
 from pathlib import Path
 
-ALGOS = ("td3", "sac")
-ENVS = {"v1": 0.95, "v0": None}  # failure_penalty_gamma: the env's failure term, or none
+ALGOS = ("td3", "sac", "td3-noise")
+ENVS = {"v1": 0.95, "v0": None, "worst": 0.95}  # failure_penalty_gamma (worst: replaced)
+WORST_GAMMA = 0.99
 TARGETS = (("helix", 0), ("accelerating_helix", 0), ("random_helix", 1), ("random_helix", 2),
            ("random_helix", 3))
 
 
 def train_and_fly(algo: str, env_name: str, seed: int, steps: int) -> dict:
+    import numpy as np
     import stable_baselines3 as sb
+    from stable_baselines3.common.noise import NormalActionNoise
 
+    from uav_track.envs import core
     from uav_track.evaluation import evaluate
     from uav_track.training import default_config
 
+    if env_name == "worst":
+        worst = -math.sqrt(300.0) / (1.0 - WORST_GAMMA)
+        core.failure_penalty = lambda cost, failed, gamma: np.where(failed, worst, 0.0)
     cfg = default_config("ddpg")
     env = cfg.env.make_single(failure_penalty_gamma=ENVS[env_name])
-    cls = {"td3": sb.TD3, "sac": sb.SAC}[algo]
+    cls = {"td3": sb.TD3, "sac": sb.SAC, "td3-noise": sb.TD3}[algo]
+    kw = {"action_noise": NormalActionNoise(np.zeros(3), 0.1 * np.ones(3))
+          } if algo == "td3-noise" else {}
     t0 = time.perf_counter()
-    model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0).learn(steps)
+    model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kw).learn(steps)
     train_s = time.perf_counter() - t0
 
     def policy(obs):
@@ -90,9 +106,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=30_000, help="env steps per run (30000)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2],
                    help="training seeds (0 1 2)")
-    p.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
-    p.add_argument("--envs", nargs="+", choices=list(ENVS), default=list(ENVS),
-                   help="v1: the env's failure term on (the default env); v0: without it")
+    p.add_argument("--algos", nargs="+", choices=ALGOS, default=["td3", "sac"],
+                   help="td3, sac (library defaults) or td3-noise (default: td3 sac)")
+    p.add_argument("--envs", nargs="+", choices=list(ENVS), default=["v1", "v0"],
+                   help="v1: the env's failure term on (the default env); v0: without it; "
+                   "worst: the worst-case term (default: v1 v0)")
     p.add_argument("--out", type=Path, default=Path("runs/bench/sb3_on_env.json"))
     args = p.parse_args(argv)
     if args.steps < 1:

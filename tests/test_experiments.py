@@ -484,6 +484,40 @@ def test_ray_workers_that_do_not_see_the_output_folder_stop_the_grid(tmp_path, m
     assert not list(tmp_path.rglob(ex.RESULT_FILE))  # no run started
 
 
+@pytest.mark.slow
+def test_a_ray_worker_that_dies_is_retried_then_reported(tmp_path, monkeypatch):
+    # A worker process killed mid-run (os._exit: an OOM kill, a lost node) is not the run's
+    # error: Ray retries the task, and a task that keeps dying comes back as a failed record
+    # that names the crash. No run goes missing from the grid.
+    ray = pytest.importorskip("ray", reason="Ray not installed (pip install 'uav-track[ray]')")
+    from uav_track.experiments import ray_backend
+
+    marker = str(tmp_path / "seed0-died")
+
+    def dies_once(spec):  # seed 0: its first attempt dies; seed 1: every attempt
+        import os
+
+        from uav_track.experiments.run import run_one
+        if spec.seed == 1 or not os.path.exists(marker):
+            if spec.seed == 0:
+                open(marker, "w").close()
+            os._exit(1)
+        return run_one(spec)
+
+    monkeypatch.setattr(ray_backend, "run_one", dies_once)
+    monkeypatch.setattr(ray_backend, "MAX_RETRIES", 1)  # seed 1: two deaths, then reported
+    specs = ex.make_grid(tmp_path / "grid", ["ddpg"], ["point_mass"], [0, 1], 10,
+                         reference=False, cross_eval=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        grid = ex.run_grid(specs, backend="ray")
+    finally:
+        ray.shutdown()
+    assert Path(marker).exists() and [r.status for r in grid.records] == ["ok", "failed"]
+    assert "died" in grid.records[1].error.lower() or "crash" in grid.records[1].error.lower()
+    assert (Path(specs[1].run_dir) / ex.ERROR_FILE).exists()
+
+
 def test_grid_workers_die_with_their_driver(tmp_path):
     """A SIGKILLed `compare --workers 2` leaves no worker training (or idle) behind."""
     import os

@@ -72,11 +72,12 @@ def _flights_out_of_bounds(steps: int, seed: int, **make_single) -> list[tuple[s
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "measured at 3k steps (seed 0): TD3 with SB3's defaults (gamma 0.99) drops through the "
-    "floor within ~1.1 s on 5 of 5 targets, with the env's failure term (gamma 0.95, and "
-    "0.99 too) as without it: the helix starts 1 m above the floor, so -d / (1 - gamma) at "
-    "the exit (d ~ 1 m) costs less than tracking does at this budget. Remove the mark when "
-    "the env's incentive makes this pass (strict: an XPASS fails the suite)."))
+    "measured (scripts/sb3_on_env.py, seed 0 unless said): TD3 with SB3's defaults leaves the "
+    "box on 5 of 5 targets at 3k steps (within 1.1-2.4 s) and at 10k (seeds 0, 1), whether "
+    "the failure term is the env's -d / (1 - 0.95), none, or the worst case -17.3 m / "
+    "(1 - 0.99) = -1732 wherever it leaves: not an incentive this env can fix, a policy not "
+    "yet learnt at a budget CI can afford (the untrained policy drifts out in 6-9 s, the "
+    "trained one saturates). Remove the mark when this passes (strict: an XPASS fails)."))
 def test_td3_with_library_defaults_does_not_learn_to_leave_the_box():
     assert _flights_out_of_bounds(3000, seed=0) == []
 

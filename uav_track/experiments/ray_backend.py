@@ -25,6 +25,9 @@ CONNECT_TIMEOUT_S = 10.0
 """How long a cluster address may take to accept a connection."""
 PROBE_TIMEOUT_S = 60.0
 """How long the filesystem probe tasks may take (they wait for a free worker)."""
+MAX_RETRIES = 3
+"""Times Ray reruns a run whose worker process died (Ray's own default, made explicit); after
+that the run comes back as a failed record naming the crash."""
 
 
 def _import_ray():
@@ -108,7 +111,7 @@ def run_ray(todo: list[RunSpec], workers: int | None, address: str | None, done:
     try:
         check_shared_filesystem(ray, _grid_folder(todo))
         # num_cpus=1: Ray then also sets OMP_NUM_THREADS=1 in the worker (Ray's default).
-        task = ray.remote(num_cpus=1)(run_one)
+        task = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(run_one)
         refs = {task.remote(spec): spec for spec in todo}
         pending = list(refs)
         try:
