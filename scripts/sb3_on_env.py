@@ -27,11 +27,13 @@ measurement resumes. One torch thread.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import platform
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 ALGOS = ("td3", "sac", "td3-noise")
@@ -41,18 +43,39 @@ TARGETS = (("helix", 0), ("accelerating_helix", 0), ("random_helix", 1), ("rando
            ("random_helix", 3))
 
 
+@contextlib.contextmanager
+def failure_term(env_name: str) -> Iterator[None]:
+    """For "worst", the env's failure term is the worst case while the block runs (the envs
+    of later runs in this process get the env's own term back)."""
+    import numpy as np
+
+    from uav_track.envs import core
+
+    if env_name != "worst":
+        yield
+        return
+    worst = -math.sqrt(300.0) / (1.0 - WORST_GAMMA)
+    own = core.failure_penalty
+    core.failure_penalty = lambda cost, failed, gamma: np.where(failed, worst, 0.0)
+    try:
+        yield
+    finally:
+        core.failure_penalty = own
+
+
 def train_and_fly(algo: str, env_name: str, seed: int, steps: int) -> dict:
+    with failure_term(env_name):
+        return _train_and_fly(algo, env_name, seed, steps)
+
+
+def _train_and_fly(algo: str, env_name: str, seed: int, steps: int) -> dict:
     import numpy as np
     import stable_baselines3 as sb
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from uav_track.envs import core
     from uav_track.evaluation import evaluate
     from uav_track.training import default_config
 
-    if env_name == "worst":
-        worst = -math.sqrt(300.0) / (1.0 - WORST_GAMMA)
-        core.failure_penalty = lambda cost, failed, gamma: np.where(failed, worst, 0.0)
     cfg = default_config("ddpg")
     env = cfg.env.make_single(failure_penalty_gamma=ENVS[env_name])
     cls = {"td3": sb.TD3, "sac": sb.SAC, "td3-noise": sb.TD3}[algo]

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
 
@@ -203,3 +205,32 @@ def test_compare_backends_tells_clock_differences_from_seeded_ones(tmp_path):
     res = run("compare_backends.py", str(a), str(b), "--json", str(out))
     r = json.loads(out.read_text())
     assert res.returncode == 1 and "Helix composite position error (m)" in r["tables_different"]
+
+
+def test_sb3_on_env_worst_case_term_holds_only_for_its_own_runs():
+    # The probe swaps the env's failure term process-wide; a later run in the same process
+    # (another env name, another seed) must get the env's own term back.
+    import importlib.util
+
+    import numpy as np
+
+    from uav_track.envs import TrackingEnv
+
+    spec = importlib.util.spec_from_file_location("sb3_on_env", SCRIPTS / "sb3_on_env.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def failure_term_of_a_drop() -> tuple[float, float]:
+        env = TrackingEnv(task="track", obs_mode="error")  # the helix starts 1 m up
+        env.reset(seed=0)
+        for _ in range(200):
+            _, _, terminated, _, info = env.step(np.array([0.0, 0.0, -1.0]))
+            if terminated:
+                return info["reward_terms"]["failure"], info["distance"]
+        raise AssertionError("never left the box")
+
+    with mod.failure_term("worst"):
+        term, _ = failure_term_of_a_drop()
+    assert term == pytest.approx(-np.sqrt(300) / (1 - 0.99))
+    term, d = failure_term_of_a_drop()
+    assert term == pytest.approx(-d / (1 - 0.95)) and term > -100
