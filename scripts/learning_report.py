@@ -215,15 +215,20 @@ def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
 def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
             eval_every: int) -> dict[str, Any]:
     """SB3's TD3 or SAC, every hyperparameter its library default, on the env the recipe's
-    DDPG trains on (same vector env, failure term and env-step budget), through SB3VecEnv."""
+    DDPG trains on (same vector env and env-step budget), through SB3VecEnv. The failure
+    term is at SB3's own discount (0.99), as DDPG's is at its: at DDPG's 0.95 a failure would
+    cost SB3's agents a fifth of staying at that distance forever."""
+    import inspect
+
     import stable_baselines3 as sb
 
     from uav_track.sb3 import SB3VecEnv
 
+    cls = {"td3": sb.TD3, "sac": sb.SAC}[algo]
+    gamma = inspect.signature(cls).parameters["gamma"].default
     cfg = config_for(recipe, plant, "ddpg", seed, steps)
-    venv = SB3VecEnv(make_env(cfg))
-    model = {"td3": sb.TD3, "sac": sb.SAC}[algo]("MlpPolicy", venv, seed=seed, device="cpu",
-                                                 verbose=0)
+    venv = SB3VecEnv(cfg.env.make(cfg.num_envs, failure_penalty_gamma=gamma))
+    model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
     policy = lambda o: model.predict(o, deterministic=True)[0]  # noqa: E731
     env_kwargs = cfg.env.env_kwargs()
     curve, wall = [], 0.0
@@ -238,7 +243,13 @@ def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
     return {"recipe": recipe, "plant": plant, "agent": f"sb3_{algo}", "seed": seed,
             "steps": model.num_timesteps, "train_wall_s": wall, "num_envs": cfg.num_envs,
             "curve": curve, "flights": {"actor": fly_all(policy, env_kwargs)},
-            "library_defaults": True}
+            "library_defaults": True, "failure_gamma": gamma}
+
+
+def _stale(path: Path) -> bool:
+    """An SB3 record from before the failure term was at SB3's discount (it was DDPG's)."""
+    return path.parent.name.startswith("sb3_") and "failure_gamma" not in json.loads(
+        path.read_text())
 
 
 def reference_flights(plant: str) -> dict[str, Any]:
@@ -396,7 +407,8 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
              "DDPG and CDDPG from the recipe's vector env; `sb3_td3` and `sb3_sac` are "
              "Stable-Baselines3's TD3 and SAC with every hyperparameter at its library "
              "default, on the DDPG rows' env (same vector env through `uav_track.sb3."
-             "SB3VecEnv`, failure term and env-step budget; SB3's defaults take one gradient "
+             "SB3VecEnv` and env-step budget; the failure term at SB3's discount, 0.99, as "
+             "DDPG's is at its 0.95; SB3's defaults take one gradient "
              "step per vector step, so a quarter of the updates per env step the recipes "
              "give DDPG).", ""]
     lines.append("Evaluation targets (fixed in code before tuning): " + ", ".join(
@@ -555,7 +567,7 @@ def main(argv: list[str] | None = None) -> None:
                 for agent in [*args.agents, *(f"sb3_{a}" for a in args.sb3)]:
                     for seed in args.seeds:
                         path = args.out / recipe / plant / agent / f"seed{seed}.json"
-                        if path.exists():
+                        if path.exists() and not _stale(path):
                             continue
                         print(f"{recipe}/{plant}/{agent} seed {seed}: training "
                               f"{args.steps} steps", flush=True)

@@ -4,8 +4,11 @@ TD3 and SAC (``MlpPolicy``, every hyperparameter SB3's default, ``device="cpu"``
 ``--steps`` env steps on the project's own training env
 (``default_config("ddpg").env.make_single()``: point mass, task "track", obs "error", reward
 "dense", random helices, 400-step episodes), once with the env's failure term (``v1``: a
-failure step pays -d / (1 - 0.95)) and once without it (``v0``: the 0.1 MDP, where leaving the
-10 m box ends the episode and, the rewards being <= 0, pays). Each final policy (deterministic)
+failure step pays -d / (1 - 0.99), staying at that distance forever at SB3's default
+discount) and once without it (``v0``: the 0.1 MDP, where leaving the 10 m box ends the
+episode and, the rewards being <= 0, pays). ``g95`` is the term at the project's agents'
+discount, -d / (1 - 0.95), the env's default before 0.99: a fifth of what staying forever
+costs at SB3's 0.99. Each final policy (deterministic)
 flies five fixed targets: the paper helix, the accelerating helix and three random helices
 (evaluation seeds 1, 2, 3). The table gives, per algorithm and env, the flights that ended out
 of bounds (of 5, per training seed) and the mean helix error with its 95 % CI over seeds (a
@@ -17,8 +20,9 @@ about -1732), so leaving costs as much wherever it happens; ``--algos td3-noise`
 with the Gaussian action noise (sigma 0.1) that the RL Zoo's TD3 settings add, SB3's default
 being none. The second departs from the library defaults on purpose.
 
-Runs already in ``--out`` (same algorithm, env, seed and steps) are kept, so an interrupted
-measurement resumes. One torch thread.
+Runs already in ``--out`` (same algorithm, env, failure discount, seed and steps) are kept,
+so an interrupted measurement resumes (records without ``failure_gamma`` were written when
+``v1`` meant 0.95, and are read as ``g95``). One torch thread per worker.
 
     python scripts/sb3_on_env.py                      # 30k steps, seeds 0 1 2
     python scripts/sb3_on_env.py --seeds 0 --algos td3 --envs v1 v0
@@ -36,8 +40,11 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from uav_track.envs.core import DEFAULT_FAILURE_GAMMA
+
 ALGOS = ("td3", "sac", "td3-noise")
-ENVS = {"v1": 0.95, "v0": None, "worst": 0.95}  # failure_penalty_gamma (worst: replaced)
+ENVS = {"v1": DEFAULT_FAILURE_GAMMA, "g95": 0.95, "v0": None, "worst": DEFAULT_FAILURE_GAMMA}
+# failure_penalty_gamma of each env ("worst" replaces the term)
 WORST_GAMMA = 0.99
 TARGETS = (("helix", 0), ("accelerating_helix", 0), ("random_helix", 1), ("random_helix", 2),
            ("random_helix", 3))
@@ -97,8 +104,28 @@ def _train_and_fly(algo: str, env_name: str, seed: int, steps: int) -> dict:
                         "pos_err_mean": float(res.metrics["pos_err_mean"]),
                         "duration_s": float(res.log["t"][-1])})
     env.close()
-    return {"algo": algo, "env": env_name, "seed": seed, "steps": steps,
+    return {"algo": algo, "env": env_name, "failure_gamma": ENVS[env_name], "seed": seed,
+            "steps": steps,
             "train_s": round(train_s, 1), "flights": flights}
+
+
+def upgrade(run: dict) -> dict:
+    """A record written before runs carried their failure discount: "v1" was 0.95 then."""
+    if "failure_gamma" in run:
+        return run
+    env = "g95" if run["env"] == "v1" else run["env"]
+    return {**run, "env": env, "failure_gamma": ENVS[env]}
+
+
+def _key(run: dict) -> tuple:
+    return run["algo"], run["env"], run["failure_gamma"], run["seed"], run["steps"]
+
+
+def _cell(cell: tuple) -> dict:
+    import torch
+
+    torch.set_num_threads(1)
+    return train_and_fly(*cell)
 
 
 def table(runs: list[dict]) -> str:
@@ -133,11 +160,16 @@ def main(argv: list[str] | None = None) -> int:
                    help="td3, sac (library defaults) or td3-noise (default: td3 sac)")
     p.add_argument("--envs", nargs="+", choices=list(ENVS), default=["v1", "v0"],
                    help="v1: the env's failure term on (the default env); v0: without it; "
-                   "worst: the worst-case term (default: v1 v0)")
+                   "g95: the term at discount 0.95; worst: the worst-case term "
+                   "(default: v1 v0)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="runs at once, one process and one torch thread each (1)")
     p.add_argument("--out", type=Path, default=Path("runs/bench/sb3_on_env.json"))
     args = p.parse_args(argv)
     if args.steps < 1:
         p.error(f"--steps must be >= 1, got {args.steps}")
+    if args.workers < 1:
+        p.error(f"--workers must be >= 1, got {args.workers}")
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
@@ -148,25 +180,34 @@ def main(argv: list[str] | None = None) -> int:
     from uav_track.atomic import write_text
 
     torch.set_num_threads(1)
-    old = json.loads(args.out.read_text())["runs"] if args.out.exists() else []
-    runs = list(old)
-    for seed in args.seeds:  # seed-major: a cut-short measurement still covers every cell
-        for algo in args.algos:
-            for env_name in args.envs:
-                key = (algo, env_name, seed, args.steps)
-                if any((r["algo"], r["env"], r["seed"], r["steps"]) == key for r in runs):
-                    continue
-                run = train_and_fly(algo, env_name, seed, args.steps)
-                oob = sum(f["failure"] == "out_of_bounds" for f in run["flights"])
-                print(f"{algo} {env_name} seed {seed}: {oob}/5 out of bounds, helix "
-                      f"{run['flights'][0]['pos_err_mean']:.3f} m ({run['train_s']:.0f} s)",
-                      flush=True)
-                runs.append(run)
-                args.out.parent.mkdir(parents=True, exist_ok=True)
-                write_text(args.out, json.dumps(
-                    {"python": platform.python_version(), "torch": torch.__version__,
-                     "stable_baselines3": stable_baselines3.__version__,
-                     "targets": [list(t) for t in TARGETS], "runs": runs}, indent=1))
+    runs = ([upgrade(r) for r in json.loads(args.out.read_text())["runs"]]
+            if args.out.exists() else [])
+    done = {_key(r) for r in runs}
+    # seed-major: a cut-short measurement still covers every cell
+    cells = [(algo, env_name, seed, args.steps) for seed in args.seeds for algo in args.algos
+             for env_name in args.envs
+             if (algo, env_name, ENVS[env_name], seed, args.steps) not in done]
+    with contextlib.ExitStack() as stack:
+        if args.workers > 1 and len(cells) > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            pool = stack.enter_context(ProcessPoolExecutor(
+                min(args.workers, len(cells)), mp_context=multiprocessing.get_context("spawn")))
+            results = pool.map(_cell, cells)
+        else:
+            results = map(_cell, cells)
+        for i, run in enumerate(results, 1):
+            oob = sum(f["failure"] == "out_of_bounds" for f in run["flights"])
+            print(f"[{i}/{len(cells)}] {run['algo']} {run['env']} seed {run['seed']}: {oob}/5 "
+                  f"out of bounds, helix {run['flights'][0]['pos_err_mean']:.3f} m "
+                  f"({run['train_s']:.0f} s)", flush=True)
+            runs.append(run)
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            write_text(args.out, json.dumps(
+                {"python": platform.python_version(), "torch": torch.__version__,
+                 "stable_baselines3": stable_baselines3.__version__,
+                 "targets": [list(t) for t in TARGETS], "runs": runs}, indent=1))
     shown = [r for r in runs if r["steps"] == args.steps and r["seed"] in args.seeds
              and r["algo"] in args.algos and r["env"] in args.envs]
     print(f"\n{args.steps} steps, library defaults; flights: helix, accelerating helix, "

@@ -49,6 +49,26 @@ def test_sb3_td3_trains_and_is_evaluated_by_uav_track():
 
 # ---------------------------------------------------------------- the incentive
 
+@pytest.mark.parametrize("algo", ["TD3", "SAC", "DDPG", "PPO", "A2C"])
+def test_leaving_the_box_never_pays_an_agent_at_its_library_default_discount(algo):
+    """At the env's own failure term, leaving costs at least staying at that distance for
+    ever, discounted at the algorithm's default gamma (read from SB3, not copied)."""
+    import inspect
+
+    gamma = inspect.signature(getattr(sb3, algo)).parameters["gamma"].default
+    env = gym.make("UavTrack/PointMass-v1", task="track", obs_mode="error")
+    env.reset(seed=0)
+    for _ in range(400):  # full thrust along +x: out of the box within seconds
+        _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0, 0.0], np.float32))
+        if terminated or truncated:
+            break
+    assert info["failure"] == "out_of_bounds" and terminated
+    staying = -info["distance"] / (1.0 - gamma)  # the "dense" reward's distance cost
+    assert info["reward_terms"]["failure"] <= staying * (1 - 1e-12) < 0
+    assert reward < staying
+
+
+
 TARGETS = (("helix", 0), ("accelerating_helix", 0), ("random_helix", 1), ("random_helix", 2),
            ("random_helix", 3))  # as scripts/sb3_on_env.py flies them
 

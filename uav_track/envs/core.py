@@ -32,7 +32,11 @@ from uav_track.task import (
 from uav_track.trajectories import Trajectory, check_trajectory_name, make_trajectory
 
 DEFAULT_TRAJECTORY = {"catch": "random_helix", "track": "helix"}
-DEFAULT_FAILURE_GAMMA = 0.95
+# The failure term is the return of staying at the failure's distance forever at this
+# discount, so leaving never pays an agent whose own discount is at most it: 0.99 is the
+# default of every Stable-Baselines3 algorithm (at 0.95, the project's agents' discount,
+# a failure cost SB3's TD3 and SAC a fifth of staying). The project's loop passes its agent's.
+DEFAULT_FAILURE_GAMMA = 0.99
 
 
 def _positive_int_or_none(name: str, value: Any) -> int | None:

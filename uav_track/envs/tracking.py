@@ -67,8 +67,8 @@ class TrackingEnv(gym.Env):
     All are <= 0. On a failure step (leaving the box, a crash) the term ``failure`` =
     -c / (1 - ``failure_penalty_gamma``) is added, c the step's distance cost (d; plus the
     precision term for "precise"; the log term for "log"): the return of staying at that
-    distance forever, so with rewards <= 0 ending an episode early never pays (an agent's
-    own loop need not add anything). Each term is in
+    distance forever at that discount, so with rewards <= 0 ending an episode early never
+    pays an agent whose discount is at most it (its own loop need not add anything). Each term is in
     ``info["reward_terms"]`` and the terms sum exactly to the reward.
 
     ## Starting State
@@ -107,8 +107,10 @@ class TrackingEnv(gym.Env):
     - ``plant_kwargs``: passed to the plant (e.g. ``noise_std`` in m/s^2 for the point mass).
     - ``time_limit``: steps after which every episode is truncated, "track" included (like
       gymnasium's ``TimeLimit``); None: the task's own limit only.
-    - ``failure_penalty_gamma``: the discount of the failure term (default 0.95); None
-      turns the term off (the v0 reward).
+    - ``failure_penalty_gamma``: the discount of the failure term, at least the learner's
+      own (default 0.99, the default of every Stable-Baselines3 algorithm; the project's
+      training loop passes its agent's ``gamma``); None turns the term off (the v0
+      reward).
     - ``render_mode``: None, "rgb_array" or "human". "rgb_array": ``render()`` returns an
       RGB frame of ``render_size`` = (width, height) pixels, shape (height, width, 3), uint8,
       drawn by :class:`uav_track.render.TrackingRenderer` (MuJoCo offscreen, EGL or OSMesa)
