@@ -215,18 +215,16 @@ def train_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
 def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
             eval_every: int) -> dict[str, Any]:
     """SB3's TD3 or SAC, every hyperparameter its library default, on the env the recipe's
-    DDPG trains on (same vector env and env-step budget), through SB3VecEnv. The failure
-    term is at SB3's own discount (0.99), as DDPG's is at its: at DDPG's 0.95 a failure would
-    cost SB3's agents a fifth of staying at that distance forever."""
-    import inspect
-
+    DDPG trains on (same vector env, failure term and env-step budget), through SB3VecEnv;
+    ``algo`` "td3_g99" or "sac_g99": with the failure term at SB3's own discount (0.99)
+    instead of DDPG's, so that leaving never pays SB3's agents either."""
     import stable_baselines3 as sb
 
     from uav_track.sb3 import SB3VecEnv
 
-    cls = {"td3": sb.TD3, "sac": sb.SAC}[algo]
-    gamma = inspect.signature(cls).parameters["gamma"].default
+    cls = {"td3": sb.TD3, "sac": sb.SAC}[algo.split("_")[0]]
     cfg = config_for(recipe, plant, "ddpg", seed, steps)
+    gamma = sb3_failure_gamma(recipe, plant, f"sb3_{algo}")
     venv = SB3VecEnv(cfg.env.make(cfg.num_envs, failure_penalty_gamma=gamma))
     model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
     policy = lambda o: model.predict(o, deterministic=True)[0]  # noqa: E731
@@ -246,10 +244,28 @@ def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
             "library_defaults": True, "failure_gamma": gamma}
 
 
+def sb3_failure_gamma(recipe: str, plant: str, agent: str) -> float:
+    """The failure term's discount an SB3 row trains with: SB3's default gamma for a
+    ``*_g99`` row, else the recipe's DDPG's (the env the DDPG rows learn on)."""
+    import inspect
+
+    import stable_baselines3 as sb
+
+    if agent.endswith("_g99"):
+        cls = {"td3": sb.TD3, "sac": sb.SAC}[agent.split("_")[1]]
+        return inspect.signature(cls).parameters["gamma"].default
+    return config_for(recipe, plant, "ddpg", 0, 1).agent.gamma
+
+
 def _stale(path: Path) -> bool:
-    """An SB3 record from before the failure term was at SB3's discount (it was DDPG's)."""
-    return path.parent.name.startswith("sb3_") and "failure_gamma" not in json.loads(
-        path.read_text())
+    """An SB3 record trained with another failure term than its row's (records without
+    ``failure_gamma`` were all trained at DDPG's, 0.95)."""
+    agent = path.parent.name
+    if not agent.startswith("sb3_"):
+        return False
+    recipe, plant = path.parent.parent.parent.name, path.parent.parent.name
+    had = json.loads(path.read_text()).get("failure_gamma", 0.95)
+    return had != sb3_failure_gamma(recipe, plant, agent)
 
 
 def reference_flights(plant: str) -> dict[str, Any]:
@@ -407,8 +423,9 @@ def write_report(out: Path, doc: Path, figures: Path) -> None:
              "DDPG and CDDPG from the recipe's vector env; `sb3_td3` and `sb3_sac` are "
              "Stable-Baselines3's TD3 and SAC with every hyperparameter at its library "
              "default, on the DDPG rows' env (same vector env through `uav_track.sb3."
-             "SB3VecEnv` and env-step budget; the failure term at SB3's discount, 0.99, as "
-             "DDPG's is at its 0.95; SB3's defaults take one gradient "
+             "SB3VecEnv`, failure term and env-step budget; the `_g99` rows have the failure "
+             "term at SB3's own discount, 0.99, instead of DDPG's 0.95, so that leaving never "
+             "pays them either; SB3's defaults take one gradient "
              "step per vector step, so a quarter of the updates per env step the recipes "
              "give DDPG).", ""]
     lines.append("Evaluation targets (fixed in code before tuning): " + ", ".join(
@@ -546,7 +563,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--plants", nargs="+", default=["point_mass"])
     p.add_argument("--agents", nargs="*", default=["cddpg", "ddpg"],
                    choices=("qac", "ddpg", "cqac", "cddpg"))
-    p.add_argument("--sb3", nargs="*", default=[], choices=("td3", "sac"))
+    p.add_argument("--sb3", nargs="*", default=[], choices=("td3", "sac", "td3_g99", "sac_g99"),
+                   help="SB3 rows; _g99: the failure term at SB3's discount 0.99")
     p.add_argument("--seeds", type=int, nargs="+", default=list(REPORT_SEEDS))
     p.add_argument("--steps", type=int, default=60_000, help="env steps per run")
     p.add_argument("--eval-every", type=int, default=10_000)

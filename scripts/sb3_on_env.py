@@ -4,15 +4,16 @@ TD3 and SAC (``MlpPolicy``, every hyperparameter SB3's default, ``device="cpu"``
 ``--steps`` env steps on the project's own training env
 (``default_config("ddpg").env.make_single()``: point mass, task "track", obs "error", reward
 "dense", random helices, 400-step episodes), once with the env's failure term (``v1``: a
-failure step pays -d / (1 - 0.99), staying at that distance forever at SB3's default
+failure step pays -d / (1 - 0.95), staying at that distance forever at the project's agents'
 discount) and once without it (``v0``: the 0.1 MDP, where leaving the 10 m box ends the
-episode and, the rewards being <= 0, pays). ``g95`` is the term at the project's agents'
-discount, -d / (1 - 0.95), the env's default before 0.99: a fifth of what staying forever
-costs at SB3's 0.99. Each final policy (deterministic)
+episode and, the rewards being <= 0, pays). ``g99`` is the term at SB3's default discount,
+-d / (1 - 0.99): five times the default, so that leaving never pays SB3's agents either.
+Each final policy (deterministic)
 flies five fixed targets: the paper helix, the accelerating helix and three random helices
 (evaluation seeds 1, 2, 3). The table gives, per algorithm and env, the flights that ended out
-of bounds (of 5, per training seed) and the mean helix error with its 95 % CI over seeds (a
-flight that left the box counts its error until it left).
+of bounds (of 5, per training seed), how long the flights stayed in the box and the mean helix
+error, each with its 95 % CI over seeds (a flight that left the box counts its error until it
+left, so a longer flight may show a larger error).
 
 Two probes of why TD3 leaves: ``--envs worst`` replaces the failure term by the worst case
 -sqrt(300) / (1 - 0.99) (the box's diagonal, 17.3 m, as the distance forever at SB3's gamma:
@@ -21,8 +22,8 @@ with the Gaussian action noise (sigma 0.1) that the RL Zoo's TD3 settings add, S
 being none. The second departs from the library defaults on purpose.
 
 Runs already in ``--out`` (same algorithm, env, failure discount, seed and steps) are kept,
-so an interrupted measurement resumes (records without ``failure_gamma`` were written when
-``v1`` meant 0.95, and are read as ``g95``). One torch thread per worker.
+so an interrupted measurement resumes (a record without ``failure_gamma`` has the env's
+default term, 0.95). One torch thread per worker.
 
     python scripts/sb3_on_env.py                      # 30k steps, seeds 0 1 2
     python scripts/sb3_on_env.py --seeds 0 --algos td3 --envs v1 v0
@@ -43,7 +44,7 @@ from pathlib import Path
 from uav_track.envs.core import DEFAULT_FAILURE_GAMMA
 
 ALGOS = ("td3", "sac", "td3-noise")
-ENVS = {"v1": DEFAULT_FAILURE_GAMMA, "g95": 0.95, "v0": None, "worst": DEFAULT_FAILURE_GAMMA}
+ENVS = {"v1": DEFAULT_FAILURE_GAMMA, "g99": 0.99, "v0": None, "worst": DEFAULT_FAILURE_GAMMA}
 # failure_penalty_gamma of each env ("worst" replaces the term)
 WORST_GAMMA = 0.99
 TARGETS = (("helix", 0), ("accelerating_helix", 0), ("random_helix", 1), ("random_helix", 2),
@@ -110,11 +111,14 @@ def _train_and_fly(algo: str, env_name: str, seed: int, steps: int) -> dict:
 
 
 def upgrade(run: dict) -> dict:
-    """A record written before runs carried their failure discount: "v1" was 0.95 then."""
-    if "failure_gamma" in run:
-        return run
-    env = "g95" if run["env"] == "v1" else run["env"]
-    return {**run, "env": env, "failure_gamma": ENVS[env]}
+    """A record named by its failure discount: one without it (older) has the env's own,
+    and a term-on run is "v1" at the default discount, "g99" at 0.99 (as "g95" and "v1"
+    at 0.99 were written for a while)."""
+    gamma = run.get("failure_gamma", ENVS.get(run["env"], DEFAULT_FAILURE_GAMMA))
+    env = run["env"]
+    if env in ("v1", "g95", "g99"):
+        env = {DEFAULT_FAILURE_GAMMA: "v1", 0.99: "g99"}[gamma]
+    return {**run, "env": env, "failure_gamma": gamma}
 
 
 def _key(run: dict) -> tuple:
@@ -131,8 +135,8 @@ def _cell(cell: tuple) -> dict:
 def table(runs: list[dict]) -> str:
     from uav_track.experiments.stats import mean_ci
 
-    lines = ["| algo | env | seeds | out of bounds (of 5, per seed) | helix error (m), 95 % CI |",
-             "|---|---|---|---|---|"]
+    lines = ["| algo | env | seeds | out of bounds (of 5, per seed) | time in the box (s), 95 % CI "
+             "| helix error (m), 95 % CI |", "|---|---|---|---|---|---|"]
     for algo in ALGOS:
         for env_name in ENVS:
             rows = sorted((r for r in runs if r["algo"] == algo and r["env"] == env_name),
@@ -143,9 +147,12 @@ def table(runs: list[dict]) -> str:
             helix = [r["flights"][0] for r in rows]
             left = sum(f["failure"] is not None for f in helix)
             err = mean_ci(f["pos_err_mean"] for f in helix).format()
+            # per seed, the mean over its five flights of how long each stayed inside
+            stay = mean_ci(sum(f["duration_s"] for f in r["flights"]) / len(r["flights"])
+                           for r in rows).format()
             note = f" ({left} of {len(helix)} left the box)" if left else ""
             lines.append(f"| {algo} | {env_name} | {','.join(str(r['seed']) for r in rows)} | "
-                         f"{', '.join(map(str, oob))} | {err}{note} |")
+                         f"{', '.join(map(str, oob))} | {stay} | {err}{note} |")
     return "\n".join(lines)
 
 
@@ -160,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="td3, sac (library defaults) or td3-noise (default: td3 sac)")
     p.add_argument("--envs", nargs="+", choices=list(ENVS), default=["v1", "v0"],
                    help="v1: the env's failure term on (the default env); v0: without it; "
-                   "g95: the term at discount 0.95; worst: the worst-case term "
+                   "g99: the term at SB3's discount 0.99; worst: the worst-case term "
                    "(default: v1 v0)")
     p.add_argument("--workers", type=int, default=1,
                    help="runs at once, one process and one torch thread each (1)")
@@ -210,8 +217,9 @@ def main(argv: list[str] | None = None) -> int:
                  "targets": [list(t) for t in TARGETS], "runs": runs}, indent=1))
     shown = [r for r in runs if r["steps"] == args.steps and r["seed"] in args.seeds
              and r["algo"] in args.algos and r["env"] in args.envs]
-    print(f"\n{args.steps} steps, library defaults; flights: helix, accelerating helix, "
-          f"random helices (seeds 1-3)\n")
+    print(f"\n{args.steps} steps, library defaults; flights: helix (60 s), accelerating "
+          f"helix (15 s), random helices (seeds 1-3, 60 s each); time in the box: per seed, "
+          f"the mean over its five flights\n")
     print(table(shown))
     return 0
 

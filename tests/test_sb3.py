@@ -50,23 +50,32 @@ def test_sb3_td3_trains_and_is_evaluated_by_uav_track():
 # ---------------------------------------------------------------- the incentive
 
 @pytest.mark.parametrize("algo", ["TD3", "SAC", "DDPG", "PPO", "A2C"])
-def test_leaving_the_box_never_pays_an_agent_at_its_library_default_discount(algo):
-    """At the env's own failure term, leaving costs at least staying at that distance for
-    ever, discounted at the algorithm's default gamma (read from SB3, not copied)."""
+def test_leaving_never_pays_an_agent_whose_discount_the_term_is_given(algo):
+    """With ``failure_penalty_gamma`` at the algorithm's default gamma (read from SB3, not
+    copied), leaving costs at least staying at that distance forever; at the env's default
+    (the project's agents' 0.95) a failure costs a 0.99 learner a fifth of that."""
     import inspect
 
-    gamma = inspect.signature(getattr(sb3, algo)).parameters["gamma"].default
-    env = gym.make("UavTrack/PointMass-v1", task="track", obs_mode="error")
-    env.reset(seed=0)
-    for _ in range(400):  # full thrust along +x: out of the box within seconds
-        _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0, 0.0], np.float32))
-        if terminated or truncated:
-            break
-    assert info["failure"] == "out_of_bounds" and terminated
-    staying = -info["distance"] / (1.0 - gamma)  # the "dense" reward's distance cost
-    assert info["reward_terms"]["failure"] <= staying * (1 - 1e-12) < 0
-    assert reward < staying
+    from uav_track.training import default_config
 
+    gamma = inspect.signature(getattr(sb3, algo)).parameters["gamma"].default
+
+    def failure(**kw):
+        env = gym.make("UavTrack/PointMass-v1", task="track", obs_mode="error", **kw)
+        env.reset(seed=0)
+        for _ in range(400):  # full thrust along +x: out of the box within seconds
+            *_, terminated, truncated, info = env.step(np.array([1.0, 0.0, 0.0], np.float32))
+            if terminated or truncated:
+                break
+        assert info["failure"] == "out_of_bounds" and terminated
+        return info["reward_terms"]["failure"], info["distance"]
+
+    term, d = failure(failure_penalty_gamma=gamma)
+    assert term <= -d / (1.0 - gamma) * (1 - 1e-12) < 0  # "dense": the cost is d
+    term, d = failure()
+    assert term == pytest.approx(-d / (1.0 - default_config("ddpg").agent.gamma), rel=1e-12)
+    if gamma > 0.95:
+        assert term > -d / (1.0 - gamma)
 
 
 TARGETS = (("helix", 0), ("accelerating_helix", 0), ("random_helix", 1), ("random_helix", 2),
@@ -92,12 +101,12 @@ def _flights_out_of_bounds(steps: int, seed: int, **make_single) -> list[tuple[s
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "measured (scripts/sb3_on_env.py, seed 0 unless said): TD3 with SB3's defaults leaves the "
-    "box on 5 of 5 targets at 3k steps (within 1.1-2.4 s) and at 10k (seeds 0, 1), whether "
-    "the failure term is the env's -d / (1 - 0.95), none, or the worst case -17.3 m / "
-    "(1 - 0.99) = -1732 wherever it leaves: not an incentive this env can fix, a policy not "
-    "yet learnt at a budget CI can afford (the untrained policy drifts out in 6-9 s, the "
-    "trained one saturates). Remove the mark when this passes (strict: an XPASS fails)."))
+    "measured (scripts/sb3_on_env.py): TD3 with SB3's defaults leaves the box on 5 of 5 "
+    "targets at 3k and 10k steps (seeds 0, 1) with the env's failure term at 0.95 or at "
+    "SB3's own 0.99, and at 3k-10k also with the worst case term, -1732 wherever it leaves; "
+    "at 30k on 25 of 25 flights (17 of 25 at 0.99; seeds 3-7). Not an incentive: a policy "
+    "that has not learnt to track at a budget CI can afford (the error observation holds no "
+    "absolute position). Remove the mark when this passes (strict: an XPASS fails)."))
 def test_td3_with_library_defaults_does_not_learn_to_leave_the_box():
     assert _flights_out_of_bounds(3000, seed=0) == []
 

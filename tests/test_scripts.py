@@ -233,19 +233,19 @@ def test_sb3_on_env_worst_case_term_holds_only_for_its_own_runs():
         term, _ = failure_term_of_a_drop()
     assert term == pytest.approx(-np.sqrt(300) / (1 - 0.99))
     term, d = failure_term_of_a_drop()
-    assert term == pytest.approx(-d / (1 - 0.99)) and term > -1000
+    assert term == pytest.approx(-d / (1 - 0.95)) and term > -100
 
 
-def test_sb3_on_env_reads_records_from_before_v1_meant_discount_099():
+def test_sb3_on_env_names_each_record_by_its_failure_discount():
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("sb3_on_env", SCRIPTS / "sb3_on_env.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     old = {"algo": "td3", "env": "v1", "seed": 0, "steps": 3000, "flights": []}
-    assert mod.upgrade(old)["env"] == "g95" and mod.upgrade(old)["failure_gamma"] == 0.95
+    assert mod.upgrade(old)["env"] == "v1" and mod.upgrade(old)["failure_gamma"] == 0.95
     assert mod.upgrade({**old, "env": "v0"})["failure_gamma"] is None
-    new = mod.upgrade({**old, "failure_gamma": 0.99})
-    assert new["env"] == "v1" and mod.ENVS["v1"] == 0.99
-    # a new v1 run is not mistaken for an old one at the same cell
-    assert mod._key(new) != mod._key(mod.upgrade(old))
+    assert mod.upgrade({**old, "env": "g95", "failure_gamma": 0.95})["env"] == "v1"
+    g99 = mod.upgrade({**old, "failure_gamma": 0.99})
+    assert g99["env"] == "g99" and mod.ENVS["g99"] == 0.99
+    assert mod._key(g99) != mod._key(mod.upgrade(old))

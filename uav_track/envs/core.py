@@ -33,10 +33,12 @@ from uav_track.trajectories import Trajectory, check_trajectory_name, make_traje
 
 DEFAULT_TRAJECTORY = {"catch": "random_helix", "track": "helix"}
 # The failure term is the return of staying at the failure's distance forever at this
-# discount, so leaving never pays an agent whose own discount is at most it: 0.99 is the
-# default of every Stable-Baselines3 algorithm (at 0.95, the project's agents' discount,
-# a failure cost SB3's TD3 and SAC a fifth of staying). The project's loop passes its agent's.
-DEFAULT_FAILURE_GAMMA = 0.99
+# discount: leaving never pays an agent whose own discount is at most it. 0.95 is the
+# project's agents' discount, so theirs and an outside agent's term are one. At 0.99, SB3's
+# default, leaving never pays SB3's agents either, but the five-times-larger term costs SAC
+# most of its accuracy and keeps TD3 inside only a little more often (docs/learning.md, rows
+# sb3_*_g99; chosen on tuning seeds 0-1), so it is an option, not the default.
+DEFAULT_FAILURE_GAMMA = 0.95
 
 
 def _positive_int_or_none(name: str, value: Any) -> int | None:

@@ -107,9 +107,10 @@ class TrackingEnv(gym.Env):
     - ``plant_kwargs``: passed to the plant (e.g. ``noise_std`` in m/s^2 for the point mass).
     - ``time_limit``: steps after which every episode is truncated, "track" included (like
       gymnasium's ``TimeLimit``); None: the task's own limit only.
-    - ``failure_penalty_gamma``: the discount of the failure term, at least the learner's
-      own (default 0.99, the default of every Stable-Baselines3 algorithm; the project's
-      training loop passes its agent's ``gamma``); None turns the term off (the v0
+    - ``failure_penalty_gamma``: the discount of the failure term (default 0.95, the
+      project's agents' ``gamma``, which its training loop passes); leaving never pays a
+      learner whose discount is at most it (0.99 covers Stable-Baselines3's defaults, at a
+      measured cost in accuracy: docs/learning.md); None turns the term off (the v0
       reward).
     - ``render_mode``: None, "rgb_array" or "human". "rgb_array": ``render()`` returns an
       RGB frame of ``render_size`` = (width, height) pixels, shape (height, width, 3), uint8,
