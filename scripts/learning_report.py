@@ -218,15 +218,12 @@ def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
     DDPG trains on (same vector env, failure term and env-step budget), through SB3VecEnv;
     ``algo`` "td3_g99" or "sac_g99": with the failure term at SB3's own discount (0.99)
     instead of DDPG's, so that leaving never pays SB3's agents either."""
-    import stable_baselines3 as sb
-
     from uav_track.sb3 import SB3VecEnv
 
-    cls = {"td3": sb.TD3, "sac": sb.SAC}[algo.split("_")[0]]
     cfg = config_for(recipe, plant, "ddpg", seed, steps)
     gamma = sb3_failure_gamma(recipe, plant, f"sb3_{algo}")
     venv = SB3VecEnv(cfg.env.make(cfg.num_envs, failure_penalty_gamma=gamma))
-    model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
+    model = sb3_class(f"sb3_{algo}")("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
     policy = lambda o: model.predict(o, deterministic=True)[0]  # noqa: E731
     env_kwargs = cfg.env.env_kwargs()
     curve, wall = [], 0.0
@@ -244,16 +241,20 @@ def sb3_run(recipe: str, plant: str, algo: str, seed: int, steps: int,
             "library_defaults": True, "failure_gamma": gamma}
 
 
+def sb3_class(agent: str) -> type:
+    """The SB3 algorithm of a row ("sb3_td3", "sb3_sac_g99", ...)."""
+    import stable_baselines3 as sb
+
+    return {"td3": sb.TD3, "sac": sb.SAC}[agent.split("_")[1]]
+
+
 def sb3_failure_gamma(recipe: str, plant: str, agent: str) -> float:
     """The failure term's discount an SB3 row trains with: SB3's default gamma for a
     ``*_g99`` row, else the recipe's DDPG's (the env the DDPG rows learn on)."""
     import inspect
 
-    import stable_baselines3 as sb
-
     if agent.endswith("_g99"):
-        cls = {"td3": sb.TD3, "sac": sb.SAC}[agent.split("_")[1]]
-        return inspect.signature(cls).parameters["gamma"].default
+        return inspect.signature(sb3_class(agent)).parameters["gamma"].default
     return config_for(recipe, plant, "ddpg", 0, 1).agent.gamma
 
 

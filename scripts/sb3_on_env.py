@@ -122,7 +122,8 @@ def upgrade(run: dict) -> dict:
 
 
 def _key(run: dict) -> tuple:
-    return run["algo"], run["env"], run["failure_gamma"], run["seed"], run["steps"]
+    """A run's cell (of an upgraded record, whose env name says its failure discount)."""
+    return run["algo"], run["env"], run["seed"], run["steps"]
 
 
 def _cell(cell: tuple) -> dict:
@@ -193,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     # seed-major: a cut-short measurement still covers every cell
     cells = [(algo, env_name, seed, args.steps) for seed in args.seeds for algo in args.algos
              for env_name in args.envs
-             if (algo, env_name, ENVS[env_name], seed, args.steps) not in done]
+             if (algo, env_name, seed, args.steps) not in done]
     with contextlib.ExitStack() as stack:
         if args.workers > 1 and len(cells) > 1:
             import multiprocessing

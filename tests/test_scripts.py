@@ -12,6 +12,16 @@ import pytest
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
 
+def load_script(name: str):
+    """scripts/<name>.py as a module (the scripts are not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def run(script: str, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(SCRIPTS / script), *args], capture_output=True,
                           text=True, timeout=300)
@@ -140,12 +150,7 @@ def test_actor_bias_probes_bias_and_gain_per_axis(tmp_path):
 
 
 def test_learning_report_time_to_accuracy_skips_helix_flights_that_left_the_box():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("learning_report",
-                                                  SCRIPTS / "learning_report.py")
-    lr = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(lr)
+    lr = load_script("learning_report")
     # A flight that left the box after a few good seconds has a small error over those
     # seconds: it must not count as reaching the threshold.
     curve = [{"steps": 10, "wall_s": 1.0, "actor_helix": 0.01,
@@ -210,15 +215,11 @@ def test_compare_backends_tells_clock_differences_from_seeded_ones(tmp_path):
 def test_sb3_on_env_worst_case_term_holds_only_for_its_own_runs():
     # The probe swaps the env's failure term process-wide; a later run in the same process
     # (another env name, another seed) must get the env's own term back.
-    import importlib.util
-
     import numpy as np
 
     from uav_track.envs import TrackingEnv
 
-    spec = importlib.util.spec_from_file_location("sb3_on_env", SCRIPTS / "sb3_on_env.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("sb3_on_env")
 
     def failure_term_of_a_drop() -> tuple[float, float]:
         env = TrackingEnv(task="track", obs_mode="error")  # the helix starts 1 m up
@@ -237,11 +238,7 @@ def test_sb3_on_env_worst_case_term_holds_only_for_its_own_runs():
 
 
 def test_sb3_on_env_names_each_record_by_its_failure_discount():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("sb3_on_env", SCRIPTS / "sb3_on_env.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("sb3_on_env")
     old = {"algo": "td3", "env": "v1", "seed": 0, "steps": 3000, "flights": []}
     assert mod.upgrade(old)["env"] == "v1" and mod.upgrade(old)["failure_gamma"] == 0.95
     assert mod.upgrade({**old, "env": "v0"})["failure_gamma"] is None

@@ -68,8 +68,8 @@ class TrackingEnv(gym.Env):
     -c / (1 - ``failure_penalty_gamma``) is added, c the step's distance cost (d; plus the
     precision term for "precise"; the log term for "log"): the return of staying at that
     distance forever at that discount, so with rewards <= 0 ending an episode early never
-    pays an agent whose discount is at most it (its own loop need not add anything). Each term is in
-    ``info["reward_terms"]`` and the terms sum exactly to the reward.
+    pays an agent whose discount is at most it (its own loop need not add anything). Each
+    term is in ``info["reward_terms"]`` and the terms sum exactly to the reward.
 
     ## Starting State
     ``task="catch"``: the UAV starts at rest 1-4 m (``catch_distance``) from the target's
