@@ -553,6 +553,20 @@ def test_grid_workers_die_with_their_driver(tmp_path):
     assert alive == [], f"workers {alive} outlived their driver"
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG: Linux")
+def test_a_worker_whose_driver_died_while_it_started_exits():
+    # The worker is told its driver's pid: a parent that is not it (the driver died and the
+    # worker was reparented before it set PR_SET_PDEATHSIG) ends the worker at once.
+    code = ("import os, sys; from uav_track.experiments.runners import _die_with_parent; "
+            "_die_with_parent(int(sys.argv[1])); print('alive')")
+    orphan = subprocess.run([sys.executable, "-c", code, str(os.getpid() + 10**6)],
+                            capture_output=True, text=True)
+    assert orphan.returncode == 1 and "alive" not in orphan.stdout
+    child = subprocess.run([sys.executable, "-c", code, str(os.getpid())],
+                           capture_output=True, text=True)
+    assert child.returncode == 0 and child.stdout.strip() == "alive"
+
+
 def test_a_rerun_removes_the_temp_files_a_killed_run_left(tmp_path):
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)

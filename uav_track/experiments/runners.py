@@ -23,20 +23,19 @@ BACKENDS = ("local", "ray")
 
 # ------------------------------------------------------------------------------ one run
 # ------------------------------------------------------------------------------ local pool
-def _worker_init() -> None:
+def _worker_init(driver: int) -> None:
     # Before torch is imported in the worker: one thread per run, no oversubscription.
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = "1"
     # Ctrl-C reaches the whole process group: the driver handles it, not each worker with a
     # traceback of its own.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent()
+    _die_with_parent(driver)
 
 
-def _die_with_parent() -> None:
-    """Linux: the kernel kills this worker when the driver dies (even by SIGKILL), so no
-    orphan keeps training into a run folder another grid may write next."""
-    parent = os.getppid()
+def _die_with_parent(driver: int) -> None:
+    """Linux: the kernel kills this worker when the driver (pid ``driver``) dies, even by
+    SIGKILL, so no orphan keeps training into a run folder another grid may write next."""
     try:
         import ctypes
 
@@ -44,7 +43,9 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # not Linux: the pool's own shutdown has to do
         return
-    if os.getppid() != parent:  # the driver died before prctl took effect
+    # The driver's pid comes from the driver: one read here could already be the reaper's,
+    # had the driver died while this worker started, and prctl would then watch the reaper.
+    if os.getppid() != driver:  # the driver died before prctl took effect
         os._exit(1)
 
 
@@ -67,7 +68,7 @@ def _run_local(todo: list[RunSpec], workers: int, done: Done) -> None:
     # spawn: a fresh interpreter per worker, so no torch thread pool inherited from a fork.
     pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)),
                                mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_worker_init)
+                               initializer=_worker_init, initargs=(os.getpid(),))
     try:
         futures = {pool.submit(run_one, spec): spec for spec in todo}
         for fut in as_completed(futures):
