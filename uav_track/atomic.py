@@ -7,10 +7,13 @@ disk, an exception while writing) removes the temp file and keeps the old one.
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import re
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 # The temp name of atomic_path: ".<stem>.<writer pid>.tmp<suffix>".
 _TEMP_NAME = re.compile(r"\..+\.(\d+)\.tmp(\.[^.]+)?")
@@ -95,3 +98,51 @@ def fsync_dir(folder: Path) -> None:
 def write_text(path: str | Path, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+
+
+def strict_json(obj: Any) -> Any:
+    """``obj`` with every non-finite float replaced by None, so ``json.dumps(...,
+    allow_nan=False)`` writes valid JSON (no ``Infinity``/``NaN``); :func:`nonfinite_keys`
+    says which were replaced."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [strict_json(v) for v in obj]
+    if hasattr(obj, "item") and getattr(obj, "ndim", None) == 0:  # numpy scalars
+        return strict_json(obj.item())
+    return obj
+
+
+def nonfinite_keys(obj: Any, prefix: str = "") -> dict[str, str]:
+    """Dotted keys of ``obj`` holding a non-finite float, each with its value spelled out
+    ("inf", "-inf", "nan"): what :func:`strict_json` turned into null."""
+    out: dict[str, str] = {}
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            out.update(nonfinite_keys(v, f"{prefix}{k}."))
+    elif isinstance(obj, list | tuple):
+        for i, v in enumerate(obj):
+            out.update(nonfinite_keys(v, f"{prefix}{i}."))
+    else:
+        if hasattr(obj, "item") and getattr(obj, "ndim", None) == 0:
+            obj = obj.item()
+        if isinstance(obj, float) and not math.isfinite(obj):
+            out[prefix.rstrip(".")] = repr(obj)
+    return out
+
+
+def dumps_json(obj: Any, **kwargs: Any) -> str:
+    """Strict JSON text of ``obj``: non-finite floats become null and, for a dict, a
+    ``"nonfinite"`` field names each one and its value, so a reader knows why it is null."""
+    bad = nonfinite_keys(obj)
+    clean = strict_json(obj)
+    if bad and isinstance(clean, dict):
+        clean = {**clean, "nonfinite": bad}
+    return json.dumps(clean, allow_nan=False, **kwargs)
+
+
+def write_json(path: str | Path, obj: Any, indent: int | None = 2) -> None:
+    """:func:`dumps_json` of ``obj`` written atomically to ``path`` (with a final newline)."""
+    write_text(path, dumps_json(obj, indent=indent) + "\n")
