@@ -12,6 +12,13 @@ import numpy as np
 
 from uav_track.gl import import_mujoco
 from uav_track.plants.attitude import AttitudeGains, VehicleParams
+from uav_track.plants.bounds import (
+    MAX_LATENCY,
+    MAX_POSITION_NOISE_STD,
+    MAX_PROCESS_NOISE_STD,
+    MAX_VELOCITY_NOISE_STD,
+    check_bounded,
+)
 
 mujoco = import_mujoco()
 
@@ -167,6 +174,11 @@ def _check_range(name: str, value: tuple[float, float] | None) -> tuple[float, f
     return lo, hi
 
 
+def max_latency_steps(h: float) -> int:
+    """The most physics steps of ``h`` s that ``latency_steps`` may ask for: MAX_LATENCY."""
+    return int(MAX_LATENCY / h + 1e-9)
+
+
 def check_options(dt: float, h: float, *, noise_std: float, drag_coeff: float,
                   rotor_drag: float, parasitic_drag: float, gust_std: float, gust_tau: float,
                   position_noise_std: float, velocity_noise_std: float,
@@ -184,24 +196,35 @@ def check_options(dt: float, h: float, *, noise_std: float, drag_coeff: float,
             f"(e.g. {max(n, 1) * h:g})"
         )
     for name, value in (
-        ("noise_std", noise_std),
         ("drag_coeff", drag_coeff),
         ("rotor_drag", rotor_drag),
         ("parasitic_drag", parasitic_drag),
         ("gust_std", gust_std),
-        ("position_noise_std", position_noise_std),
-        ("velocity_noise_std", velocity_noise_std),
     ):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    for name, value, high, unit, bound in (
+        ("noise_std", noise_std, MAX_PROCESS_NOISE_STD, "m/s^2", "MAX_PROCESS_NOISE_STD"),
+        ("position_noise_std", position_noise_std, MAX_POSITION_NOISE_STD, "m",
+         "MAX_POSITION_NOISE_STD"),
+        ("velocity_noise_std", velocity_noise_std, MAX_VELOCITY_NOISE_STD, "m/s",
+         "MAX_VELOCITY_NOISE_STD"),
+    ):
+        check_bounded(name, value, high, unit, bound)
     if motor_tau is not None and not (math.isfinite(motor_tau) and motor_tau > 0):
         raise ValueError(f"motor_tau must be > 0 s or None, got {motor_tau!r}")
     if not (math.isfinite(gust_tau) and gust_tau > 0):
         raise ValueError(f"gust_tau must be > 0 s, got {gust_tau!r}")
-    if isinstance(latency_steps, bool) or not isinstance(latency_steps, (int, np.integer)):
-        raise ValueError(f"latency_steps must be an integer >= 0, got {latency_steps!r}")
-    if latency_steps < 0:
-        raise ValueError(f"latency_steps must be an integer >= 0, got {latency_steps!r}")
+    max_latency = max_latency_steps(h)
+    if (
+        isinstance(latency_steps, bool)
+        or not isinstance(latency_steps, (int, np.integer))
+        or not 0 <= latency_steps <= max_latency
+    ):
+        raise ValueError(
+            f"latency_steps must be an integer in [0, {max_latency}] physics steps of {h:g} s "
+            f"(uav_track.plants.bounds.MAX_LATENCY = {MAX_LATENCY:g} s), got {latency_steps!r}"
+        )
     wind_v = tuple(float(w) for w in wind)
     if len(wind_v) != 3 or not all(math.isfinite(w) for w in wind_v):
         raise ValueError(f"wind must be 3 finite numbers (m/s), got {wind!r}")

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from uav_track.plants.base import Plant
+from uav_track.plants.bounds import MAX_PROCESS_NOISE_STD, check_bounded
 
 DEFAULT_NOISE_STD = 0.1  # m/s^2
 
@@ -18,16 +19,17 @@ class PointMassPlant(Plant):
     ``p' = p + v dt + (a + o_t) dt^2 / 2`` and ``v' = v + (a + o_t) dt`` hold exactly: no
     integration error at any ``dt``. ``o_t ~ N(0, noise_std^2 I)`` (m/s^2) is the paper's noise
     term; it enters as an acceleration disturbance (a gust) so it perturbs position and
-    velocity consistently. ``noise_std=0`` gives a deterministic plant.
+    velocity consistently. ``noise_std=0`` gives a deterministic plant; at most
+    :data:`~uav_track.plants.bounds.MAX_PROCESS_NOISE_STD`.
     """
 
     def __init__(self, dt: float = 0.05, noise_std: float = DEFAULT_NOISE_STD) -> None:
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt!r}")
-        if not (np.isfinite(noise_std) and noise_std >= 0):
-            raise ValueError(f"noise_std must be >= 0 m/s^2, got {noise_std!r}")
+        self.noise_std = check_bounded(
+            "noise_std", noise_std, MAX_PROCESS_NOISE_STD, "m/s^2", "MAX_PROCESS_NOISE_STD"
+        )
         self.dt = float(dt)
-        self.noise_std = float(noise_std)
         self._p = np.zeros(3)
         self._v = np.zeros(3)
         self._rng = np.random.default_rng(0)

@@ -34,6 +34,7 @@ from uav_track.plants.model import (  # noqa: F401  (model_path, vehicle_params:
     _check_range,
     check_inertia_range,
     check_options,
+    max_latency_steps,
     model_gains,
     model_path,
     rotor_params,
@@ -66,7 +67,8 @@ class QuadrotorPlant(Plant):
         dt: agent step (s); a positive multiple of the model timestep (0.005 s).
         noise_std: Gaussian acceleration disturbance (m/s^2 per axis), drawn once per agent
             step and applied as the force ``mass * noise`` at the centre of mass: the point
-            mass's process noise. Default 0.
+            mass's process noise. Default 0; at most
+            :data:`~uav_track.plants.bounds.MAX_PROCESS_NOISE_STD`.
         rotor_dynamics: False (default): the mixer's thrusts act directly (optionally through
             a first-order thrust lag ``motor_tau``). True: each rotor has a speed state ``w``
             (rad/s) with a first-order lag of time constant ``motor_tau`` towards the mixer's
@@ -95,15 +97,20 @@ class QuadrotorPlant(Plant):
         inertia_common_scale_range: (low, high): one factor for all three moments per
             episode (keeps the inertia's shape, so always physical).
         thrust_coeff_scale_range: (low, high) factor on the true k_f (and k_m) per episode
-            (``rotor_dynamics=True``); the rotor speed limits stay, so T_max scales with it.
+            (``rotor_dynamics=True``); the rotor speed limits stay, so T_max scales with it:
+            a rotor at full speed gives the drawn k_f w_max^2 (the actuators' ctrlrange
+            follows the draw). The mixer keeps the nominal T_max.
         motor_tau_scale_range: (low, high) factor on the true rotor time constant per episode
             (``rotor_dynamics=True``).
         position_noise_std, velocity_noise_std: Gaussian noise (m, m/s per axis) on
-            :attr:`observed_position` / :attr:`observed_velocity`, drawn once per agent step.
+            :attr:`observed_position` / :attr:`observed_velocity`, drawn once per agent step
+            and added to the (delayed) true state; at most ``MAX_POSITION_NOISE_STD`` and
+            ``MAX_VELOCITY_NOISE_STD`` of :mod:`uav_track.plants.bounds`.
         latency_steps: :attr:`observed_position` and :attr:`observed_velocity` are the state
             of ``latency_steps`` physics steps ago (``latency_steps * timestep`` seconds,
-            e.g. 10 = one 0.05 s agent step); before that many steps of an episode have run
-            they hold the reset state. Only these two are delayed: :attr:`position`,
+            e.g. 10 = one 0.05 s agent step; at most :attr:`max_latency_steps`, 1 s of
+            ``MAX_LATENCY``); before that many steps of an episode have run they hold the
+            reset state. Only these two are delayed: :attr:`position`,
             :attr:`velocity`, attitude and every diagnostic are the true current values, and
             the inner loop uses the true attitude and body rates (an IMU-rate estimator).
         xml_path: an alternative MJCF file with the same names.
@@ -166,6 +173,7 @@ class QuadrotorPlant(Plant):
         self.position_noise_std = float(position_noise_std)
         self.velocity_noise_std = float(velocity_noise_std)
         self.latency_steps = int(latency_steps)
+        self.max_latency_steps = max_latency_steps(h)
 
         self.params, gains = vehicle_params(self.model)
         if isinstance(attitude_gains, str):
@@ -222,7 +230,7 @@ class QuadrotorPlant(Plant):
             self._hover_speed = math.sqrt(self.controller.hover_thrust / (4.0 * self._kf))
         # Sensing.
         self._sensing = bool(self.position_noise_std or self.velocity_noise_std or latency_steps)
-        self._history: deque | None = None
+        self._history: deque | None = None  # states of the last latency_steps physics steps
         self._obs_p = np.zeros(3)
         self._obs_v = np.zeros(3)
 
@@ -290,6 +298,12 @@ class QuadrotorPlant(Plant):
                 tau *= float(rng.uniform(*self.motor_tau_scale_range))
                 draws["motor_tau"] = tau
             self._speed_alpha = 1.0 - math.exp(-self.timestep / tau)
+            # MuJoCo clamps ctrl to ctrlrange: the cap follows this episode's k_f, so the
+            # rotors' speed limit binds (k_f w_max^2), not the model's nominal T_max. Set at
+            # every reset, so a nominal k_f restores the model's value bit for bit.
+            cap = self.params.thrust_max * (self._kf / self.rotors.thrust_coeff)
+            for a in self._act:
+                m.actuator_ctrlrange[a, 1] = cap
         self._draws = draws or None
 
         q, v = self._qadr, self._vadr
@@ -317,8 +331,10 @@ class QuadrotorPlant(Plant):
         self._aero_force = (0.0, 0.0, 0.0)
         mujoco.mj_forward(m, d)
         if self._sensing:
-            state = (self._pos.tolist(), self._lin_vel.tolist())
-            self._history = deque([state] * (self.latency_steps + 1), maxlen=self.latency_steps + 1)
+            if self.latency_steps:
+                state = (self._pos.tolist(), self._lin_vel.tolist())
+                k = self.latency_steps + 1
+                self._history = deque([state] * k, maxlen=k)
             self._observe()
         return None if self._draws is None else dict(self._draws)
 
@@ -386,7 +402,10 @@ class QuadrotorPlant(Plant):
 
     def _observe(self) -> None:
         """The sensed state: ``latency_steps`` physics steps old, plus fresh noise."""
-        p, v = self._history[0]
+        if self.latency_steps:
+            p, v = self._history[0]
+        else:  # no history without latency (the sub-steps record none): the current state
+            p, v = self._pos.tolist(), self._lin_vel.tolist()
         self._obs_p = np.array(p)
         self._obs_v = np.array(v)
         rng = self._rng
