@@ -183,7 +183,10 @@ def test_failed_check_falls_back_to_autograd_with_one_warning(fresh_check, monke
     elif case == "wrong":
         wrong, calls = _wrong(kernels.tanh_backward)
         monkeypatch.setattr(kernels, "tanh_backward", wrong)
-        reason = r"the fast update differs from autograd on torch .* \(actor\.net\.\d\.weight after"
+        # A wrong gradient shows first in the second update's losses or in the weights after
+        # it, depending on rounding; either is the same verdict.
+        reason = (r"the fast update differs from autograd on torch .* "
+                  r"\((losses of update 2|actor\.net\.\d\.weight after)")
     else:
         monkeypatch.setattr(kernels, "tanh_backward", _raises)
         reason = r"the fast update fails on torch .* \(TypeError: tanh_backward\(\) got"

@@ -106,7 +106,14 @@ def check_out_is_free(run_dir: Path, overwrite: bool) -> None:
     """Refuse to train into a folder that holds something, unless asked to replace it."""
     if run_dir.exists() and not run_dir.is_dir():
         raise CliError(f"--out {run_dir} is a file, not a folder")
-    if run_dir.is_dir() and any(p.name != ".lock" for p in run_dir.iterdir()) and not overwrite:
+    from uav_track.training.files import is_run_folder
+
+    if not (run_dir.is_dir() and any(p.name != ".lock" for p in run_dir.iterdir())):
+        return
+    if not is_run_folder(run_dir):
+        raise CliError(f"{run_dir} holds files but is not a uav-track run folder (no valid "
+                       "config.json); choose another --out (--overwrite replaces only a run)")
+    if not overwrite:
         raise CliError(f"{run_dir} already holds a run; continue it with --resume {run_dir}, "
                        "replace it with --overwrite, or choose another --out")
 

@@ -248,10 +248,15 @@ class QuadrotorPlant(Plant):
 
     def __getstate__(self) -> dict[str, Any]:
         # A copy of a view would no longer follow the copied MjData: rebind after loading.
-        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+        state = {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+        if state.get("_history") is not None:  # a list: checkpoints load weights-only
+            state["_history"] = list(state["_history"])
+        return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        if self._history is not None:
+            self._history = deque(self._history, maxlen=len(self._history))
         self._bind_views()
 
     # ------------------------------------------------------------------ Plant API

@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import csv
 import errno
+import json
 import os
+import pickle
+import re
+import shutil
+import warnings
+import zipfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from uav_track.atomic import atomic_path, remove_stale_temps
@@ -35,40 +42,198 @@ def read_csv(path: str | Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def truncate_csv(path: Path, fields: tuple[str, ...], n_rows: int) -> None:
-    rows = read_csv(path)[:n_rows]
+def truncate_csv(path: Path, fields: tuple[str, ...], n_rows: int, counter: str) -> None:
+    """Cut a run's CSV back to the ``n_rows`` rows a checkpoint has seen, after checking
+    that they are the rows it wrote: the header is ``fields``, every row has one value per
+    column, and ``counter`` (episode or step) runs as the loop wrote it. A file that does
+    not match (deleted, rows missing or repeated, columns added) is a one-line ValueError
+    naming it, since resuming would leave episodes missing or repeated."""
+    rows = _checked_rows(path, fields, n_rows, counter)
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=fields)
-        w.writeheader()
+        w = csv.writer(f)
+        w.writerow(fields)
         w.writerows(rows)
 
 
+def _checked_rows(path: Path, fields: tuple[str, ...], n_rows: int,
+                  counter: str) -> list[list[str]]:
+    fix = "restore it, or start the run again with --overwrite"
+    if not path.exists():
+        if n_rows == 0:
+            return []
+        raise ValueError(f"{path} is missing, but the checkpoint has seen {n_rows} rows of it; "
+                         f"{fix}")
+    with open(path, newline="") as f:
+        table = list(csv.reader(f))
+    if not table:
+        table = [list(fields)] if n_rows == 0 else [[]]
+    if tuple(table[0]) != fields:
+        raise ValueError(f"{path} has the columns {','.join(table[0]) or '(none)'}, not the "
+                         f"run's {','.join(fields)}; {fix}")
+    rows = table[1:]
+    if len(rows) < n_rows:
+        raise ValueError(f"{path} has {len(rows)} rows, but the checkpoint has seen {n_rows}; "
+                         f"{fix}")
+    rows = rows[:n_rows]
+    col = fields.index(counter)
+    previous = 0.0
+    for i, row in enumerate(rows):
+        if len(row) != len(fields):
+            raise ValueError(f"{path} row {i + 1} has {len(row)} values for {len(fields)} "
+                             f"columns; {fix}")
+        try:
+            value = float(row[col])
+        except ValueError:
+            value = float("nan")
+        # Episodes are numbered 1, 2, ...; evaluation steps only grow.
+        ok = value == i + 1 if counter == "episode" else value > previous
+        if not ok:
+            raise ValueError(f"{path} row {i + 1} has {counter} {row[col]!r}, which the loop "
+                             f"did not write there (rows missing, repeated or edited); {fix}")
+        previous = value
+    return rows
+
+
+RUN_FILES = ("config.json", "metrics.csv", "eval_metrics.csv", "checkpoints", "tensorboard")
+"""What a training run writes in its folder (besides its lock and temp files)."""
+
+
+def is_run_folder(path: str | Path) -> bool:
+    """Whether ``path`` holds a uav-track run: a config.json that is a training config (a
+    JSON object with agent and env sections)."""
+    cfg = Path(path) / "config.json"
+    try:
+        data = json.loads(cfg.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and isinstance(data.get("agent"), dict) \
+        and isinstance(data.get("env"), dict)
+
+
+def check_replaceable(run_dir: Path) -> None:
+    """Refuse to replace a folder's run files unless it holds a uav-track run: a folder
+    without one may hold a user's own metrics.csv or tensorboard/."""
+    if not run_dir.is_dir() or is_run_folder(run_dir):
+        return
+    ours = [name for name in RUN_FILES if (run_dir / name).exists()]
+    if ours:
+        raise ValueError(f"{run_dir} is not a uav-track run folder (no valid config.json) but "
+                         f"holds {', '.join(ours)}; refusing to replace them (choose another "
+                         "folder)")
+
+
 def atomic_torch_save(obj: Any, path: Path) -> None:
-    """``torch.save`` through :func:`atomic_path`; a full disk is a one-line OSError and the
-    last good file stays."""
+    """``torch.save`` through :func:`atomic_path`; a failure is a one-line OSError naming its
+    real cause (the disk is full, permission denied, a read-only file system) and the last
+    good file stays."""
     try:
         with atomic_path(path) as tmp:
             torch.save(obj, tmp)
     except (OSError, RuntimeError) as e:
-        full = isinstance(e, OSError) and e.errno == errno.ENOSPC or "No space" in str(e) \
-            or "enforce fail" in str(e)
-        why = "the disk is full" if full else f"{type(e).__name__}: {str(e).splitlines()[0]}"
-        raise OSError(errno.ENOSPC if full else errno.EIO,
-                      f"cannot write {path} ({why}); the previous checkpoint is kept") from None
+        code, why = _write_failure(e, path.parent)
+        raise OSError(code, f"cannot write {path} ({why}); the previous checkpoint is "
+                            "kept") from None
+
+
+LOW_DISK_BYTES = 16 << 20
+"""Free space below which an unexplained write failure is put down to a full disk: torch's
+zip writer reports a short write only as a position mismatch ("unexpected pos")."""
+
+
+def _write_failure(e: OSError | RuntimeError, folder: Path) -> tuple[int, str]:
+    """(errno, reason) of a failed save. torch's C++ writer raises RuntimeError with the OS's
+    strerror in its text when it cannot open a file, and no reason when a write runs short."""
+    text = str(e)
+    if (isinstance(e, OSError) and e.errno == errno.ENOSPC) or "No space left" in text:
+        return errno.ENOSPC, "the disk is full"
+    if isinstance(e, OSError) and e.errno is not None:
+        return e.errno, e.strerror or os.strerror(e.errno)
+    found = re.search(r"strerror: ([^\n]+)", text)
+    if found:
+        reason = found.group(1).strip()
+        codes = {os.strerror(c): c for c in (errno.EACCES, errno.EROFS, errno.EPERM)}
+        return codes.get(reason, errno.EIO), reason
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        free = None
+    if free is not None and free < LOW_DISK_BYTES:
+        return errno.ENOSPC, f"the disk is full: {free >> 10} KB free"
+    return errno.EIO, f"{type(e).__name__}: {(text.splitlines() or [''])[0]}"
+
+
+# Every global a checkpoint's pickle may name: numpy arrays and RNG states, MuJoCo's model
+# and data (rebuilt by MuJoCo's binary model reader), and the project's plain-data classes
+# that an env's state holds. Anything else in a file is refused before it is called, so a
+# checkpoint is data: loading one never runs code from it.
+CHECKPOINT_GLOBALS = (
+    "numpy._core.multiarray._reconstruct", "numpy.dtype", "numpy.ndarray",
+    "numpy.dtypes.BoolDType", "numpy.dtypes.Float32DType", "numpy.dtypes.Float64DType",
+    "numpy.dtypes.Int64DType", "numpy.dtypes.UInt32DType",
+    "numpy.random._pcg64.PCG64", "numpy.random._pickle.__bit_generator_ctor",
+    "numpy.random._pickle.__generator_ctor", "numpy.random.bit_generator.SeedSequence",
+    "numpy.random.bit_generator.__pyx_unpickle_SeedSequence",
+    "mujoco._structs.MjData", "mujoco._structs.MjModel",
+    "uav_track.envs.plant_batch.PlantList", "uav_track.envs.plant_batch.PointMassBatch",
+    "uav_track.heldout.ConicalSpiral", "uav_track.heldout.FigureEight",
+    "uav_track.heldout.Racetrack",
+    "uav_track.plants.attitude.AttitudeController", "uav_track.plants.attitude.AttitudeGains",
+    "uav_track.plants.attitude.VehicleParams", "uav_track.plants.model.RotorParams",
+    "uav_track.plants.quadrotor.QuadrotorPlant",
+    "uav_track.shapes.ChirpHelix", "uav_track.shapes.StepHover", "uav_track.shapes.Waypoints",
+    "uav_track.task.targets.TargetBatch", "uav_track.trajectories.AcceleratingHelix",
+    "uav_track.trajectories.FixedPoint", "uav_track.trajectories.Helix",
+    "uav_track.trajectories.SmoothPath",
+)
+
+
+def _resolve(name: str) -> Any:
+    import importlib
+
+    module, _, attr = name.rpartition(".")
+    return getattr(importlib.import_module(module), attr)
+
+
+def checkpoint_globals() -> list[Any]:
+    """The objects :data:`CHECKPOINT_GLOBALS` names (what ``torch.load`` may construct)."""
+    return [_resolve(name) for name in CHECKPOINT_GLOBALS]
+
+
+def _refusal(path: Path, e: Exception) -> str:
+    """Why the restricted unpickler refused ``path``: the global it would have called."""
+    found = re.search(r"GLOBAL ([\w.]+)", str(e)) or re.search(r"got <class '([\w.]+)'>", str(e))
+    what = f"asks to call {found.group(1)}" if found else "holds pickle instructions"
+    return (f"refusing {path}: it {what}, which no uav-track checkpoint holds (a checkpoint "
+            "is data; loading one never runs code from the file)")
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The checkpoint in ``path`` (a file, or a run folder's checkpoints/last.pt), read with
+    torch's weights-only unpickler and the allow-list :data:`CHECKPOINT_GLOBALS`: a file that
+    names any other callable is refused before anything in it runs. Its layout is checked
+    (:func:`check_checkpoint`)."""
     path = Path(path)
     if path.is_dir():
         path = path / "checkpoints" / "last.pt"
     if not path.exists():
         raise FileNotFoundError(f"no checkpoint at {path}")
+    if not os.access(path, os.R_OK):
+        raise PermissionError(f"cannot read {path} (permission denied)")
+    if not zipfile.is_zipfile(path):  # torch.save writes a zip; a bare pickle is never ours
+        raise ValueError(f"{path} is not a uav-track checkpoint (not a torch zip file; "
+                         "truncated, or written by something else)")
     try:
-        # Our own file with numpy RNG states and arrays inside, so not weights_only.
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+        with torch.serialization.safe_globals(checkpoint_globals()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        if "Weights only load failed" in str(e):
+            raise ValueError(_refusal(path, e)) from None
+        raise ValueError(f"{path} is not a readable uav-track checkpoint (truncated or "
+                         f"corrupt?): {str(e).strip().splitlines()[0][:200]}") from None
     except Exception as e:  # torch raises many types for a torn or foreign file
         raise ValueError(f"{path} is not a readable uav-track checkpoint (truncated or "
-                         f"corrupt?): {type(e).__name__}: {str(e).splitlines()[0]}") from e
+                         f"corrupt?): {type(e).__name__}: {str(e).splitlines()[0]}") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
         found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
         if isinstance(found, int) and found < CHECKPOINT_FORMAT:
@@ -77,7 +242,37 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
                              "(retrain, or load it with uav-track 0.1)")
         raise ValueError(f"{path} is not a uav-track checkpoint of format {CHECKPOINT_FORMAT} "
                          f"(found {found!r})")
+    check_checkpoint(ckpt, path)
     return ckpt
+
+
+# The sections a checkpoint holds and their types; "loop" holds the loop's counters.
+_SECTIONS = {"config": dict, "agent": dict, "env": dict, "obs": np.ndarray,
+             "ep_reward": np.ndarray, "ep_steps": np.ndarray, "ep_dist": np.ndarray,
+             "loop": dict, "complete": bool}
+LOOP_FIELDS = ("step", "episode", "n_evals", "next_eval", "next_checkpoint")
+
+
+def check_checkpoint(ckpt: dict[str, Any], path: Path) -> None:
+    """A one-line ValueError naming what is missing or of the wrong type in a checkpoint
+    (before a KeyError or TypeError deep inside a load would)."""
+    for key, kind in _SECTIONS.items():
+        if key not in ckpt:
+            raise ValueError(f"{path} is not a complete uav-track checkpoint: no {key!r} "
+                             "section")
+        if not isinstance(ckpt[key], kind):
+            raise ValueError(f"{path}: section {key!r} is a {type(ckpt[key]).__name__}, "
+                             f"expected a {kind.__name__}")
+    loop = ckpt["loop"]
+    unknown = sorted(set(loop) - set(LOOP_FIELDS))
+    missing = [k for k in LOOP_FIELDS if k not in loop]
+    if unknown or missing:
+        raise ValueError(f"{path}: the loop state has unknown fields {unknown} and lacks "
+                         f"{missing}; it was not written by this version of uav-track")
+    bad = [k for k in LOOP_FIELDS if not (type(loop[k]) is int and loop[k] >= 0)]
+    if bad:
+        raise ValueError(f"{path}: loop counters {bad} must be ints >= 0, got "
+                         f"{[loop[k] for k in bad]}")
 
 
 class RunLock:

@@ -44,6 +44,7 @@ from uav_track.training.files import (
     RunLock,
     append_csv,
     atomic_torch_save,
+    check_replaceable,
     load_checkpoint,
     read_csv,
     truncate_csv,
@@ -194,11 +195,13 @@ def train(config: TrainConfig, stop_after: int | None = None) -> TrainResult:
     """
     run_dir = Path(config.run_dir)
     env = make_env(config)  # bad env values fail here, before any file is touched
+    check_replaceable(run_dir)  # before the lock file too: a user's folder stays untouched
     try:
         lock = RunLock(run_dir).acquire()
     except OSError as e:
         raise OSError(f"cannot write the run folder {run_dir}: {e.strerror or e}") from e
     try:
+        check_replaceable(run_dir)  # again under the lock: another writer may have been first
         try:
             # A stale checkpoint from an earlier run here must never be resumed against new CSVs.
             for name in ("metrics.csv", "eval_metrics.csv", "checkpoints/last.pt"):
@@ -278,8 +281,8 @@ def _start(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
                           next_checkpoint=config.checkpoint_every or config.total_steps)
     agent.load_state_dict(checkpoint["agent"])
     ls = _LoopState(**checkpoint["loop"])
-    truncate_csv(run_dir / "metrics.csv", METRIC_FIELDS, ls.episode)
-    truncate_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS, ls.n_evals)
+    truncate_csv(run_dir / "metrics.csv", METRIC_FIELDS, ls.episode, "episode")
+    truncate_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS, ls.n_evals, "step")
     return ls
 
 
