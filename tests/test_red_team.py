@@ -5,7 +5,6 @@ machine, and a full disk during a checkpoint write."""
 from __future__ import annotations
 
 import contextlib
-import ctypes.util
 import errno
 import json
 import math
@@ -281,13 +280,38 @@ def test_video_checks_the_gl_backend_before_any_output(tmp_path, capsys, monkeyp
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.skipif(bool(ctypes.util.find_library("OSMesa")), reason="OSMesa is installed")
-def test_a_missing_backend_library_is_one_line_with_the_install_hint(tmp_path):
-    out = run_cli(["eval", "reference", "--plant", "quadrotor"], tmp_path, MUJOCO_GL="osmesa")
-    assert out.returncode == 2, out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1, out.stderr
-    assert "apt-get install libosmesa6" in lines[0]
+# A missing GL library is simulated, so these hold whichever libraries this machine has.
+OSMESA_MISSING = AttributeError("'NoneType' object has no attribute 'OSMesaCreateContextExt'")
+
+
+def test_a_missing_backend_library_is_one_line_with_the_install_hint(tmp_path, capsys,
+                                                                     monkeypatch):
+    import mujoco
+
+    def no_context(*args):
+        raise OSMESA_MISSING  # what PyOpenGL raises when libOSMesa is not there
+
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    monkeypatch.setattr(mujoco, "GLContext", no_context)
+    assert main(["video", "reference", "--out", str(tmp_path / "v.mp4")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1, err
+    assert "MUJOCO_GL='osmesa'" in err and "apt-get install libosmesa6" in err
+    assert list(tmp_path.iterdir()) == []
+    # A command that never renders needs no GL library at all.
+    assert main(["eval", "reference", "--out", str(tmp_path / "ev")]) == 0
+    assert (tmp_path / "ev" / "metrics.json").exists()
+
+
+def test_mujoco_failing_to_import_is_one_line_with_the_install_hint(monkeypatch):
+    from uav_track.gl import import_mujoco
+
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` raises ImportError
+    with pytest.raises(RuntimeError) as e:
+        import_mujoco()
+    assert "\n" not in str(e.value)
+    assert "MUJOCO_GL='osmesa'" in str(e.value) and "apt-get install libosmesa6" in str(e.value)
 
 
 # --------------------------------------------------------------- 4. sizes
