@@ -1,4 +1,5 @@
-"""Type checks shared by the config dataclasses (AgentConfig, EnvConfig, TrainConfig).
+"""Type checks shared by the config dataclasses (AgentConfig, EnvConfig, TrainConfig), and
+what this machine offers (RAM, cores) for the checks that size a run against it.
 
 A config read from JSON or ``--set`` can carry any type; each field must have the type of its
 default before the value checks run, so a wrong type is a one-line ``ValueError`` naming the
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -55,3 +57,24 @@ def check_known_fields(cls: type, data: Any) -> dict[str, Any]:
     if unknown:
         raise ValueError(f"unknown {cls.__name__} fields: {sorted(unknown)}")
     return {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+
+
+MEMORY_SHARE = 0.5
+"""Largest share of the machine's RAM one part of a run (the agent, the envs) may take:
+beyond it the run would swap or be killed part-way, so it is refused before allocating."""
+
+
+def machine_memory() -> int | None:
+    """Physical RAM in bytes (None where the platform does not say)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def machine_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the platform has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1

@@ -8,7 +8,6 @@ and the error vectors, one row per agent step.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -17,13 +16,19 @@ from typing import Any
 
 import numpy as np
 
-from uav_track.atomic import atomic_path, write_text
+from uav_track.atomic import atomic_path, write_json
 from uav_track.envs import TrackingEnv
 from uav_track.trajectories import Trajectory
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
 LOG_FIELDS = ("t", "p", "v", "target_p", "target_v", "action")
+
+MAX_FLIGHT_STEPS = 1_200_000
+"""Most agent steps one evaluation flight may take: the paper's 60 s helix at dt = 50 us, a
+hundredth of the finest step the quadrotor flies (its 5 ms physics step) and a thousandth of
+the default 0.05 s. Its log is then ~150 MB in memory and ~0.5 GB as log.csv; a finer dt is a
+typo (--dt 1e-7 would be 6e8 steps, days of flying), refused before the flight starts."""
 
 
 @dataclass
@@ -40,8 +45,8 @@ class EvalResult:
             np.savez(tmp, **self.log)
         with atomic_path(out / f"{prefix}log.csv") as tmp:
             write_log_csv(self.log, tmp)
-        write_text(out / f"{prefix}metrics.json",
-                   json.dumps({"metrics": self.metrics, "meta": self.meta}, indent=2) + "\n")
+        # Strict JSON: a diverged flight's inf errors become null, named under "nonfinite".
+        write_json(out / f"{prefix}metrics.json", {"metrics": self.metrics, "meta": self.meta})
         return out
 
 
@@ -83,12 +88,12 @@ def evaluate(
     env = TrackingEnv(trajectory=trajectory, **env_kwargs)
     act = as_policy(policy)
 
-    obs, info = env.reset(seed=seed)
-    duration = env.target.duration
-    if not (isinstance(settle_time, (int, float)) and 0 <= settle_time < duration):
+    try:
+        obs, info = env.reset(seed=seed)
+        check_flight(env.max_steps, env.dt, env.target.duration, settle_time)
+    except ValueError:
         env.close()
-        raise ValueError(f"settle_time must be in [0, {duration:g}) s for this {duration:g} s "
-                         f"flight, got {settle_time!r}")
+        raise
     if callable(getattr(policy, "reset", None)):  # a stateful controller (PID) starts afresh
         policy.reset()
     n_max = env.max_steps + 1
@@ -134,19 +139,42 @@ def evaluate(
         "a_max": env.a_max,
         "seed": seed,
         "settle_time": settle_time,
+        "measured_from": measured_from(log["t"], settle_time),
         "plant_kwargs": env.plant_kwargs,
     }
     env.close()
     return EvalResult(log, metrics, meta)
 
 
+def check_flight(steps: int, dt: float, duration: float, settle_time: Any,
+                 name: str = "settle_time") -> None:
+    """Refuse a flight of ``steps`` agent steps of ``dt`` s (a ``duration`` s target) longer
+    than :data:`MAX_FLIGHT_STEPS`, or whose last sample comes before ``settle_time`` (its
+    error window would be empty); ``name`` is how the error names the settle time."""
+    if steps > MAX_FLIGHT_STEPS:
+        raise ValueError(f"a {duration:g} s flight at dt={dt:g} s is {steps:_} steps, more "
+                         f"than the {MAX_FLIGHT_STEPS:_} a flight may take; choose dt >= "
+                         f"{duration / MAX_FLIGHT_STEPS:.2g} s")
+    end = steps * dt  # the last sample's time: duration rounded down to whole steps
+    if not (isinstance(settle_time, (int, float)) and not isinstance(settle_time, bool)
+            and 0 <= settle_time < end):
+        raise ValueError(f"{name} must be in [0, {end:g}) s for this {end:g} s flight "
+                         f"({steps} steps of dt={dt:g} s), got {settle_time!r}")
+
+
+def measured_from(t: np.ndarray, settle_time: float) -> float:
+    """The first time (s) the error statistics cover: ``settle_time``, or 0 when the flight
+    ended before it (see :func:`tracking_metrics`)."""
+    return settle_time if (t >= settle_time - 1e-9).any() else 0.0
+
+
 def tracking_metrics(
     log: dict[str, np.ndarray], settle_time: float = 5.0, success_radius: float = 0.3
 ) -> dict[str, Any]:
-    """Position and velocity error statistics over ``t >= settle_time`` (m, m/s)."""
-    mask = log["t"] >= settle_time - 1e-9
-    if not mask.any():  # the flight ended before settling: measure what there is
-        mask = np.ones_like(log["t"], dtype=bool)
+    """Position and velocity error statistics over ``t >= settle_time`` (m, m/s); a flight
+    that ended (left the box) before ``settle_time`` is measured over all of it
+    (:func:`measured_from` says which)."""
+    mask = log["t"] >= measured_from(log["t"], settle_time) - 1e-9
     e = (log["target_p"] - log["p"])[mask]
     ev = (log["target_v"] - log["v"])[mask]
     d = np.linalg.norm(e, axis=1)

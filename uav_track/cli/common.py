@@ -102,6 +102,16 @@ class Flight:
                 f"dt={e['dt']:g} s, obs_mode={e['obs_mode']}{extra}")
 
 
+def plant_noise_std(plant: str, dt: float, plant_kwargs: dict[str, Any]) -> float:
+    """The process noise (m/s^2) ``plant`` flies with: ``plant_kwargs``' noise_std, else the
+    rung's own default (read from the plant it builds, so it is the plant's word)."""
+    if "noise_std" in plant_kwargs:
+        return plant_kwargs["noise_std"]
+    from uav_track.plants import make_plant
+
+    return make_plant(plant, dt, **plant_kwargs).noise_std
+
+
 def resolve_flight(args: argparse.Namespace) -> Flight:
     """POLICY ('reference' or a checkpoint/run folder) with the env to fly it on: a
     checkpoint's own training env, unless options given with --override change it."""
@@ -123,8 +133,9 @@ def resolve_flight(args: argparse.Namespace) -> Flight:
 
     run = load_run(path)
     env = run.env.env_kwargs()
+    # The values the run really flew: the plant's default noise when its config set none.
     trained = {"plant": env["plant"], "a_max": env["a_max"], "dt": env["dt"],
-               "noise_std": env["plant_kwargs"].get("noise_std")}
+               "noise_std": plant_noise_std(env["plant"], env["dt"], env["plant_kwargs"])}
     changed = {k: v for k, v in asked.items() if v is not None and v != trained[k]}
     if changed and not args.override:
         given = ", ".join(f"--{k.replace('_', '-')} {v:g}" if isinstance(v, float)
@@ -138,8 +149,9 @@ def resolve_flight(args: argparse.Namespace) -> Flight:
     for key in ("a_max", "dt"):
         if key in changed:
             env[key] = changed[key]
-    if "noise_std" in changed:
-        env["plant_kwargs"] = {**env["plant_kwargs"], "noise_std": changed["noise_std"]}
+    if args.noise_std is not None:  # also when it only restates the run's: another plant's
+        # default may differ (a point-mass run's 0.1 flown on a quadrotor rung)
+        env["plant_kwargs"] = {**env["plant_kwargs"], "noise_std": args.noise_std}
     run_name = (path.name if path.is_dir() else
                 f"{path.parent.parent.name}-{path.stem}" if path.parent.name == "checkpoints"
                 else path.stem)

@@ -46,7 +46,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                       settle_time=args.settle_time, **flight.env)
     out = args.out or Path("runs") / f"eval-{flight.name}-{args.trajectory}-{plant}"
     result.save(out)
-    title = f"{flight.name} on {args.trajectory} ({plant}), after {args.settle_time:g} s"
+    title = f"{flight.name} on {args.trajectory} ({plant}), {measured_window(result)}"
     if flight.actor_alone is not None:
         title += f", actor + C-Net (beta {flight.policy.beta:.2f})"
     print(format_metrics(result.metrics, title))
@@ -54,9 +54,22 @@ def cmd_eval(args: argparse.Namespace) -> int:
         alone = evaluate(flight.actor_alone, trajectory=args.trajectory, seed=args.seed,
                          settle_time=args.settle_time, **flight.env)
         alone.save(out, prefix="actor-")
-        print(format_metrics(alone.metrics, f"{flight.name}, actor alone (no C-Net)"))
+        title = f"{flight.name}, actor alone (no C-Net)"
+        if alone.meta["measured_from"] != args.settle_time:
+            title += f", {measured_window(alone)}"
+        print(format_metrics(alone.metrics, title))
     print(f"log and metrics written to {out}/")
     return 0
+
+
+def measured_window(result) -> str:
+    """What a flight's error statistics cover, for its table's title: "after 5 s", or the
+    whole flight when it ended (left the box) before the settle time."""
+    settle = result.meta["settle_time"]
+    if result.meta["measured_from"] == settle:
+        return f"after {settle:g} s"
+    return (f"over all {result.log['t'][-1]:g} s it flew (it ended before the {settle:g} s "
+            "settle time)")
 
 
 def add_video_args(p: argparse.ArgumentParser) -> None:

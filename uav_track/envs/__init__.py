@@ -3,8 +3,9 @@
 :class:`~uav_track.envs.core.TrackingCore`."""
 
 from uav_track.envs.core import DEFAULT_FAILURE_GAMMA, DEFAULT_TRAJECTORY, TrackingCore
+from uav_track.envs.sizes import MAX_NUM_ENVS, check_env_sizes
 from uav_track.envs.tracking import TrackingEnv
 from uav_track.envs.vector import TrackingVectorEnv
 
-__all__ = ["DEFAULT_FAILURE_GAMMA", "DEFAULT_TRAJECTORY", "TrackingCore", "TrackingEnv",
-           "TrackingVectorEnv"]
+__all__ = ["DEFAULT_FAILURE_GAMMA", "DEFAULT_TRAJECTORY", "MAX_NUM_ENVS", "TrackingCore",
+           "TrackingEnv", "TrackingVectorEnv", "check_env_sizes"]

@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from uav_track.envs.plant_batch import make_plant_batch
+from uav_track.envs.sizes import check_env_sizes
 from uav_track.names import check_name
 from uav_track.observations import INTEGRAL_LIMIT, OBS_DIMS
 from uav_track.task import (
@@ -47,6 +48,24 @@ def _positive_int_or_none(name: str, value: Any) -> int | None:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"{name} must be a positive integer or None, got {value!r}")
     return int(value)
+
+
+def episode_horizon(duration: float, dt: float, trajectory: str, name: str = "dt") -> int:
+    """Agent steps of ``dt`` s that fit in the ``duration`` s of target ``trajectory`` (a
+    "track" episode's length: its last sample is at horizon x dt). A dt not smaller than the
+    duration is refused: the episode would hold no whole step (``name`` names it)."""
+    if not dt < duration:
+        raise ValueError(f"{name}={dt:g} s is not smaller than the {duration:g} s of "
+                         f"trajectory {trajectory}; choose {name} < {duration:g} s")
+    return int(math.floor(duration / dt + 1e-9))
+
+
+def _name(spec: str | Trajectory) -> str:
+    if isinstance(spec, str):
+        return spec
+    from uav_track.trajectories import describe
+
+    return describe(spec)
 
 
 # What the adaptors show of their core as plain attributes.
@@ -85,6 +104,7 @@ class TrackingCore:
                 or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         check_name("plant", plant)
+        check_env_sizes(int(num_envs), plant)  # before anything is allocated
         check_name("task", task)
         obs_mode = check_name("obs_mode", obs_mode)
         reward = check_name("reward", reward, "reward preset")
@@ -183,9 +203,9 @@ class TrackingCore:
                                  f"{MAX_EPISODE_STEPS:.0e}")
         else:
             raise ValueError(f"options['trajectory'] must be a name or a Trajectory, got {spec!r}")
+        horizon = episode_horizon(duration, self.dt, _name(spec))
         self.targets.set(i, target)
         self.steps[i] = 0
-        horizon = int(math.floor(duration / self.dt + 1e-9))
         limit = horizon if self.task == "track" else min(self.max_episode_steps, horizon)
         if self.time_limit is not None:
             limit = min(limit, self.time_limit)

@@ -101,7 +101,9 @@ class TrackingEnv(gym.Env):
     - ``obs_mode``: "state", "error" or "error_integral". ``reward``: "zero_inside",
       "dense", "precise" or "log". (The 0.1
       spellings "paper" are accepted for one release.)
-    - ``dt``: agent step (s, default 0.05). ``a_max``: action scale (m/s^2, default 2).
+    - ``dt``: agent step (s, default 0.05), smaller than the trajectory's duration (reset
+      refuses a target it cannot fly one whole step of). ``a_max``: action scale (m/s^2,
+      default 2).
     - ``success_radius``: r (m, default 0.3). ``max_episode_steps``: catch time limit.
     - ``catch_distance``: (min, max) start distance for catch (m). ``init_pos_std`` (m).
     - ``plant_kwargs``: passed to the plant (e.g. ``noise_std`` in m/s^2 for the point mass).

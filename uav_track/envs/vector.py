@@ -31,7 +31,9 @@ _STEP_KEYS = ("time", "error", "distance", "velocity_error", "success")
 
 class TrackingVectorEnv(VectorEnv):
     """``num_envs`` tracking envs in lock-step; the task arguments are TrackingEnv's (see
-    :class:`~uav_track.envs.core.TrackingCore`), rendering aside."""
+    :class:`~uav_track.envs.core.TrackingCore`), rendering aside. ``num_envs`` beyond
+    :data:`~uav_track.envs.sizes.MAX_NUM_ENVS`, or more envs than half the machine's RAM
+    holds, is a ``ValueError`` before any env is built."""
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
     _MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)

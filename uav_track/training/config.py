@@ -8,16 +8,20 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from uav_track.agents.config import (
-    MEMORY_SHARE,
-    AgentConfig,
-    default_agent_config,
+from gymnasium.utils import seeding
+
+from uav_track.agents.config import AgentConfig, default_agent_config
+from uav_track.config_checks import (
+    check_field_types,
+    check_known_fields,
+    machine_cores,
     machine_memory,
 )
-from uav_track.config_checks import check_field_types, check_known_fields
-from uav_track.envs.core import DEFAULT_FAILURE_GAMMA
+from uav_track.envs.core import DEFAULT_FAILURE_GAMMA, episode_horizon
+from uav_track.envs.sizes import check_env_sizes
+from uav_track.evaluation import check_flight
 from uav_track.names import OBS_MODES, PLANTS, PRESETS, REWARDS, TASKS, canonical, check_name
-from uav_track.trajectories import TRAJECTORIES
+from uav_track.trajectories import TRAJECTORIES, make_trajectory
 
 
 @dataclass(frozen=True)
@@ -109,27 +113,6 @@ MAX_TOTAL_STEPS = 10**9
 """Ceiling of TrainConfig.total_steps: the paper's runs take 3e4 steps, and 1e9 is already
 days of CPU at the fastest rate measured here (~1e4 steps/s, parallel envs) and a metrics.csv
 of millions of rows; a larger value is a typo, refused before a run that never ends."""
-MAX_NUM_ENVS = 10_000
-"""Ceiling of TrainConfig.num_envs: the env is built one env at a time, so 1e4 point masses
-already take seconds to build (and more envs per step only add to the same batch)."""
-ENV_BYTES = {"point_mass": 4 << 10, "quadrotor": 8 << 20}
-"""Memory per parallel env, measured with ``ru_maxrss`` over 1 to 200 envs and rounded up:
-~2.5 KB for the point mass, ~7 MB for every quadrotor rung (a MuJoCo model and data each)."""
-
-
-def check_env_sizes(num_envs: int, plant: str, memory: int | None = None) -> None:
-    """Refuse ``num_envs`` beyond :data:`MAX_NUM_ENVS`, or whose envs (:data:`ENV_BYTES`)
-    would take more than MEMORY_SHARE of the machine's RAM (``memory`` bytes; default: this
-    machine's), before any env is built."""
-    if num_envs > MAX_NUM_ENVS:
-        raise ValueError(f"TrainConfig.num_envs={num_envs} is more than {MAX_NUM_ENVS} "
-                         "parallel envs; choose a smaller value")
-    memory = machine_memory() if memory is None else memory
-    need = num_envs * ENV_BYTES["point_mass" if plant == "point_mass" else "quadrotor"]
-    if memory and need > MEMORY_SHARE * memory:
-        raise ValueError(f"TrainConfig.num_envs={num_envs}: {num_envs} {plant} envs need about "
-                         f"{need / 2**30:.1f} GB of memory, more than {MEMORY_SHARE:.0%} of "
-                         f"this machine's {memory / 2**30:.1f} GB of RAM; choose fewer envs")
 
 
 @dataclass(frozen=True)
@@ -161,7 +144,8 @@ class TrainConfig:
     checkpoint_every: int = 10_000
     """Checkpoint after every this many env steps (and at the end)."""
     torch_threads: int = 1
-    """torch.set_num_threads for the run (small nets: 1 thread is fastest)."""
+    """torch.set_num_threads for the run (small nets: 1 thread is fastest); at most the
+    machine's cores (more segfaults torch's thread pool, or only oversubscribes it)."""
     progress: bool = True
     """Show a progress bar over env steps (on stderr; every 15 s when not a terminal)."""
     tensorboard: bool = True
@@ -171,12 +155,14 @@ class TrainConfig:
     """Parallel envs (TrackingVectorEnv); the agent acts on all of them with one forward
     pass. The update ratio stays gradient_steps / train_freq per env step, so raise
     train_freq to update less often. A run ends at the first multiple of num_envs at or
-    after total_steps. DDPG/CDDPG only (QAC learns online from one stream)."""
+    after total_steps (:attr:`effective_steps`), so total_steps must be >= num_envs.
+    DDPG/CDDPG only (QAC learns online from one stream)."""
 
     def __post_init__(self) -> None:
         check_field_types(self)
-        if self.seed < 0:
-            raise ValueError(f"TrainConfig.seed must be >= 0, got {self.seed}")
+        for name in ("seed", "eval_seed"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"TrainConfig.{name} must be >= 0, got {getattr(self, name)}")
         if self.eval_trajectory not in TRAJECTORIES:
             raise ValueError(f"TrainConfig.eval_trajectory={self.eval_trajectory!r}; choose one "
                              f"of {', '.join(TRAJECTORIES)}")
@@ -187,7 +173,19 @@ class TrainConfig:
         if self.total_steps > MAX_TOTAL_STEPS:
             raise ValueError(f"TrainConfig.total_steps={self.total_steps} is more than "
                              f"{MAX_TOTAL_STEPS:_} env steps; choose a smaller value")
-        check_env_sizes(self.num_envs, self.env.plant)
+        cores = machine_cores()
+        if self.torch_threads > cores:
+            raise ValueError(f"TrainConfig.torch_threads={self.torch_threads} is more than "
+                             f"this machine's {cores} cores; choose at most {cores}")
+        # machine_memory looked up here, so a test can stand in for another machine
+        check_env_sizes(self.num_envs, self.env.plant, memory=machine_memory(),
+                        name="TrainConfig.num_envs")
+        if self.total_steps < self.num_envs:
+            raise ValueError(f"TrainConfig.total_steps={self.total_steps} is fewer than "
+                             f"num_envs={self.num_envs}: every vector step takes one step in "
+                             f"each env, so the run would take {self.num_envs} steps; choose "
+                             f"total_steps >= {self.num_envs} (a multiple of {self.num_envs} "
+                             "runs exactly that many)")
         for name in ("eval_every", "checkpoint_every"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 0):
@@ -195,6 +193,7 @@ class TrainConfig:
         if not (math.isfinite(self.eval_settle_time) and self.eval_settle_time >= 0):
             raise ValueError(f"TrainConfig.eval_settle_time must be >= 0 s, got "
                              f"{self.eval_settle_time!r}")
+        self._check_eval_flight()
         if self.num_envs > 1 and self.agent.algo in ("qac", "cqac"):
             raise ValueError(f"num_envs={self.num_envs}: {self.agent.algo.upper()} is an online "
                              "learner from one stream of transitions (no replay); train it "
@@ -204,6 +203,26 @@ class TrainConfig:
                 f"agent.obs_mode={self.agent.obs_mode!r} but env.obs_mode="
                 f"{self.env.obs_mode!r}; they must match"
             )
+
+    def _check_eval_flight(self) -> None:
+        """Refuse now what would fail every evaluation flight, only after training: a dt not
+        below the evaluation target's duration, a flight beyond MAX_FLIGHT_STEPS, a settle
+        time at or after its last sample (the target drawn as its seeded reset draws it)."""
+        dt = self.env.dt
+        if not dt > 0:  # the env refuses it, naming it, when the run builds it
+            return
+        target = make_trajectory(self.eval_trajectory, seeding.np_random(self.eval_seed)[0])
+        steps = episode_horizon(target.duration, dt,
+                                f"{self.eval_trajectory} (TrainConfig.eval_trajectory)",
+                                "EnvConfig.dt")
+        check_flight(steps, dt, target.duration, self.eval_settle_time,
+                     "TrainConfig.eval_settle_time")
+
+    @property
+    def effective_steps(self) -> int:
+        """The env steps the run really takes: the first multiple of num_envs at or after
+        total_steps (every vector step takes one env step in each of the num_envs envs)."""
+        return -(-self.total_steps // self.num_envs) * self.num_envs
 
     def make_env(self) -> Any:
         """The training env (see :meth:`EnvConfig.make`) with this run's failure term."""
