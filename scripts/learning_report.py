@@ -93,10 +93,11 @@ RECIPES: dict[str, dict[str, Any]] = {
     "smooth": _family(obs_norm="error_log", action_smoothness=1.0),
     # ... observing the integral of the position error too (obs_mode "error_integral").
     "smooth_int": _family(INTEGRAL, obs_norm="error_log", action_smoothness=1.0),
-    # family_log with the "log" reward (-log(1 + d / 0.05 m) for -d) and smoothness 0.3.
-    "log_reward": _family(LOG, obs_norm="error_log", action_smoothness=0.3),
-    # log_reward with the smoothness of `smooth` (1.0) and three times it.
-    "log_smooth1": _family(LOG, obs_norm="error_log", action_smoothness=1.0),
+    # The package's presets of that name (uav_track.training.presets): family_log with the
+    # "log" reward (-log(1 + d / 0.05 m) for -d) and smoothness 0.3, and with 1.0.
+    "log_reward": {"preset": "log_reward"},
+    "log_smooth1": {"preset": "log_smooth1"},
+    # log_reward with three times log_smooth1's smoothness.
     "log_smooth3": _family(LOG, obs_norm="error_log", action_smoothness=3.0),
     # log_smooth1 observing the integral of the position error (obs_mode "error_integral"):
     # a smooth, low-gain policy that can still cancel a steady bias.
@@ -156,6 +157,9 @@ def config_for(recipe: str, plant: str, algo: str, seed: int, steps: int):
     """The recipe's run config. QAC and CQAC learn online from one stream (no replay): they
     get one env and update every step, and the recipe's other agent fields."""
     r = RECIPES[recipe]
+    if "preset" in r:
+        return default_config(algo, r["preset"], seed=seed, total_steps=steps, progress=False,
+                              env={"plant": plant})
     agent = dict(r.get("agent", {}))
     replay = algo in ("ddpg", "cddpg")
     if not replay:

@@ -255,7 +255,8 @@ def test_overwrite_replaces_a_run(tmp_path):
     out = tmp_path / "run"
     train(tiny(out, steps=40))
     first = (out / "metrics.csv").read_bytes()
-    assert main(["train", "--steps", "80", "--out", str(out), "--overwrite", "--no-progress",
+    assert main(["train", "--preset", "tracking", "--steps", "80", "--out", str(out),
+                 "--overwrite", "--no-progress",
                  "--set", "eval_every=0", "--set", "env.max_episode_steps=40",
                  *[f"--set=agent.{k}={json.dumps(list(v) if isinstance(v, tuple) else v)}"
                    for k, v in TINY_AGENT.items()]]) == 0

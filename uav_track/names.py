@@ -25,8 +25,10 @@ REWARDS = ("zero_inside", "dense", "precise", "log")
 # "state": the paper's 9-D state (p, v, p*); "error": error coordinates; "error_integral":
 # those plus the integral of the position error (what PID control integrates).
 OBS_MODES = ("state", "error", "error_integral")
-# "tracking": tracking-oriented training; "paper": the paper's protocol.
-PRESETS = ("tracking", "paper")
+# Named training recipes (uav_track.training.presets): "tracking", the 0.2 defaults; "paper",
+# the paper's protocol; "log_reward", what learned best (the train default for DDPG and
+# CDDPG); "log_smooth1", the same with a stronger smoothness term.
+PRESETS = ("tracking", "paper", "log_reward", "log_smooth1")
 CAMERAS = ("follow", "overview", "chase")
 
 # Spellings of uav-track 0.1, accepted for one release: there "paper" named an observation

@@ -17,24 +17,25 @@ from uav_track.names import ALGORITHMS, OBS_MODES, PLANTS, PRESETS, REWARDS
 _FLAG_KEYS = {"algo": "agent.algo", "plant": "env.plant", "obs_mode": "env.obs_mode",
               "reward": "env.reward", "seed": "seed", "steps": "total_steps",
               "num_envs": "num_envs", "out": "run_dir"}
-_DEFAULTS = {"algo": "cddpg", "plant": "point_mass", "preset": "tracking", "seed": 0}
+_DEFAULTS = {"algo": "cddpg", "plant": "point_mass", "seed": 0}
 
 
 def add_train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", default=None, choices=ALGORITHMS, help="default cddpg")
     p.add_argument("--plant", default=None, choices=PLANTS, help="default point_mass")
     p.add_argument("--preset", default=None, choices=PRESETS, type=name_of("preset"),
-                   help="tracking: tracking-oriented training (default); paper: the paper's "
-                        "catch episodes, paper reward and 9-D state")
+                   help="named training recipe (`uav-track config --presets` lists them; "
+                        "default: the best measured one for --algo, log_reward for DDPG and "
+                        "CDDPG); flags and --set apply on top")
     p.add_argument("--seed", type=int, default=None, help="seeds env and agent (default 0)")
-    p.add_argument("--steps", type=int, default=None, help="env steps to train (default 30000)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="env steps to train (default: the preset's)")
     p.add_argument("--obs-mode", choices=OBS_MODES, default=None, type=name_of("obs_mode"),
                    help="observation layout (default: the preset's)")
     p.add_argument("--reward", choices=REWARDS, default=None, type=name_of("reward"),
                    help="reward preset (default: the preset's)")
     p.add_argument("--num-envs", type=int, default=None,
-                   help="parallel envs stepped together (default 1; DDPG/CDDPG); updates stay "
-                        "one per env step unless --set agent.train_freq=N")
+                   help="parallel envs stepped together (default: the preset's; DDPG/CDDPG)")
     p.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="override any config field (repeatable)")
     p.add_argument("--config", type=Path, default=None, metavar="FILE",
@@ -88,8 +89,8 @@ def build_config(args: argparse.Namespace) -> Any:
     train.setdefault("seed", _DEFAULTS["seed"])
     train.setdefault("run_dir", str(Path("runs") / f"{algo}-{env['plant']}-seed{train['seed']}"))
     train["progress"] = not args.no_progress
-    return training.default_config(algo, args.preset or _DEFAULTS["preset"], agent=agent,
-                                   env=env, **train)
+    preset = args.preset or training.default_preset(algo)
+    return training.default_config(algo, preset, agent=agent, env=env, **train)
 
 
 def _read_config_file(path: Path) -> dict[str, Any]:
@@ -134,20 +135,47 @@ def cmd_train(args: argparse.Namespace) -> int:
     else:
         config = build_config(args)
         check_out_is_free(Path(config.run_dir), args.overwrite)
+        if config.effective_steps != config.total_steps:
+            print(f"note: {config.total_steps} steps over {config.num_envs} envs run to "
+                  f"{config.effective_steps} (every vector step takes one step in each env)")
         result = training.train(config)
-    final = result.final_eval
     print(f"trained {len(result.episodes)} episodes; run folder {result.run_dir}/")
-    if final:
-        print(format_metrics(final, f"final helix evaluation ({result.run_dir.name})"))
-        if result.agent.comp is not None:
-            actor = {k[6:]: v for k, v in final.items() if k.startswith("actor_")}
-            print(format_metrics(actor, "the same, actor alone (no C-Net)"))
+    print(final_summary(result))
     return 0
+
+
+def final_summary(result: Any) -> str:
+    """The final helix evaluation, labelled: the actor alone (the learned policy) first, then
+    the hybrid a compensated agent flies (with its beta), and flights that left the box."""
+    final, agent = result.final_eval, result.agent
+    if not final:
+        return "no final evaluation (the run stopped before its end)"
+    name = result.run_dir.name
+    actor = {k[6:]: v for k, v in final.items() if k.startswith("actor_")}
+    blocks = [_flight(actor, f"final helix evaluation ({name}): the actor alone, the "
+                             "learned policy")]
+    if agent.comp is not None:
+        if agent.beta == 0:
+            blocks.append(f"beta (the C-Net's weight) reached 0 by step {agent.steps}: the "
+                          "agent flies the actor alone")
+        else:
+            blocks.append(_flight(final, f"the agent as it acts: actor + beta x C-Net, beta = "
+                                         f"{agent.beta:.3g}"))
+    return "\n".join(blocks)
+
+
+def _flight(metrics: dict[str, Any], title: str) -> str:
+    text = format_metrics(metrics, title)
+    if not metrics.get("completed", 1):
+        text += "\nthis flight LEFT THE BOX before the helix ended (errors up to there)"
+    return text
 
 
 # ---------------------------------------------------------------------------- config
 def add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--list", action="store_true", help="print the fields (the default)")
+    p.add_argument("--presets", action="store_true",
+                   help="print the named presets: what each sets and its measured run")
     p.add_argument("--json", action="store_true", help="as JSON")
 
 
@@ -179,7 +207,36 @@ def config_rows() -> list[dict[str, str]]:
     return rows
 
 
+def preset_rows() -> list[dict[str, Any]]:
+    from uav_track.names import ALGORITHMS
+    from uav_track.training import PRESET_TABLE, default_preset
+
+    rows = []
+    for name, p in PRESET_TABLE.items():
+        sets = {**{f"env.{k}": v for k, v in p.env.items()},
+                **{f"agent.{k}": v for k, v in p.agent.items()}, **p.train}
+        rows.append({"name": name, "doc": p.doc, "sets": sets, "qac_cqac": p.online,
+                     "default_for": [a for a in ALGORITHMS if default_preset(a) == name],
+                     "measured": p.measured})
+    return rows
+
+
 def cmd_config(args: argparse.Namespace) -> int:
+    if args.presets:
+        rows = preset_rows()
+        if args.json:
+            print(json.dumps(rows, indent=2))
+            return 0
+        for r in rows:
+            default = f" (the default for {', '.join(r['default_for'])})" \
+                if r["default_for"] else ""
+            print(f"{r['name']}{default}: {r['doc']}")
+            sets = ", ".join(f"{k}={json.dumps(v)}" for k, v in r["sets"].items())
+            print(f"  sets: {sets or 'nothing (the defaults)'}")
+            if r["qac_cqac"]:
+                print(f"  QAC/CQAC: {', '.join(f'{k}={v}' for k, v in r['qac_cqac'].items())}")
+            print(f"  measured: {r['measured']}")
+        return 0
     rows = config_rows()
     if args.json:
         print(json.dumps(rows, indent=2))

@@ -20,10 +20,12 @@ from uav_track.training.loop import (
     train_and_reset,
     train_step,
 )
+from uav_track.training.presets import PRESET_TABLE, default_preset
 
 PRESETS = PRESET_ENV  # preset name -> EnvConfig fields
 
-__all__ = ["CHECKPOINT_FORMAT", "EVAL_FIELDS", "METRIC_FIELDS", "PRESETS", "WALL_CLOCK_FIELDS",
+__all__ = ["CHECKPOINT_FORMAT", "EVAL_FIELDS", "METRIC_FIELDS", "PRESETS", "PRESET_TABLE",
+           "WALL_CLOCK_FIELDS", "default_preset",
            "EnvConfig", "LoadedRun", "RunLock", "TrainConfig", "TrainResult",
            "config_differences", "default_config", "evaluate_on_schedule", "load_agent",
            "load_checkpoint", "load_run", "make_env", "make_training_agent", "read_csv",

@@ -20,7 +20,8 @@ from uav_track.config_checks import (
 from uav_track.envs.core import DEFAULT_FAILURE_GAMMA, episode_horizon
 from uav_track.envs.sizes import check_env_sizes
 from uav_track.evaluation import check_flight
-from uav_track.names import OBS_MODES, PLANTS, PRESETS, REWARDS, TASKS, canonical, check_name
+from uav_track.names import OBS_MODES, PLANTS, REWARDS, TASKS, canonical, check_name
+from uav_track.training.presets import PRESET_TABLE, preset_env
 from uav_track.trajectories import TRAJECTORIES, make_trajectory
 
 
@@ -243,41 +244,23 @@ class TrainConfig:
                    **data)
 
 
-# Fig. 7 shows early catch episodes of tens of thousands of steps, so the preset adds no cap
-# of its own (a former 1000-step cap restarted them near the target): an episode ends on a
-# catch, a failure, or with its target (the training helices last 60 s, 1200 steps).
-PAPER_EPISODE_CAP = 50_000
-
-PRESET_ENV: dict[str, dict[str, Any]] = {
-    # Tracking-oriented training: what reaches helix errors of a few centimetres.
-    "tracking": {},
-    # The paper's protocol (Section 3.1): catch a moving target, 0 reward inside r, paper
-    # state; episodes end on success, so steps per episode measure learning speed.
-    "paper": {"task": "catch", "reward": "zero_inside", "obs_mode": "state",
-              "max_episode_steps": PAPER_EPISODE_CAP},
-}
-assert tuple(PRESET_ENV) == PRESETS
-
-PRESET_AGENT: dict[str, dict[str, Any]] = {
-    "tracking": {},
-    # Section 3.1 names an Ornstein-Uhlenbeck process and no parameters: read as DDPG's
-    # (Lillicrap et al. 2016, Section 7: theta 0.15, sigma 0.2, per step), constant, since the
-    # paper decays only the C-Net's weight.
-    "paper": {"noise": "ou", "noise_theta": 0.15, "noise_sigma": 0.2, "noise_sigma_end": 0.2},
-}
-assert tuple(PRESET_AGENT) == PRESETS
+PRESET_ENV: dict[str, dict[str, Any]] = {name: preset_env(name) for name in PRESET_TABLE}
+"""Each preset's EnvConfig fields (what a reference controller's grid run needs)."""
 
 
 def default_config(algo: str = "cddpg", preset: str = "tracking", *,
                    agent: dict[str, Any] | None = None, env: dict[str, Any] | None = None,
                    **train: Any) -> TrainConfig:
-    """A validated TrainConfig: ``preset`` env and agent fields over the tuned agent defaults,
-    then the overrides.
+    """A validated TrainConfig: preset ``preset``'s env, agent and loop fields
+    (:mod:`uav_track.training.presets`) over the tuned agent defaults, then the overrides.
 
-    The agent's obs_mode follows the env's unless ``agent`` sets it.
+    The agent's obs_mode follows the env's unless ``agent`` sets it. ``uav-track train``
+    without ``--preset`` uses :func:`~uav_track.training.presets.default_preset` instead of
+    this function's "tracking".
     """
     preset = check_name("preset", preset)
-    env_cfg = EnvConfig(**check_known_fields(EnvConfig, {**PRESET_ENV[preset], **(env or {})}))
-    agent_kw = {"obs_mode": env_cfg.obs_mode, **PRESET_AGENT[preset], **(agent or {})}
+    p = PRESET_TABLE[preset]
+    env_cfg = EnvConfig(**check_known_fields(EnvConfig, {**p.env, **(env or {})}))
+    agent_kw = {"obs_mode": env_cfg.obs_mode, **p.agent_fields(algo), **(agent or {})}
     return TrainConfig(agent=default_agent_config(algo, **agent_kw), env=env_cfg,
-                       **check_known_fields(TrainConfig, train))
+                       **check_known_fields(TrainConfig, {**p.train_fields(algo), **train}))

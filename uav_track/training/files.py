@@ -220,8 +220,8 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     if not os.access(path, os.R_OK):
         raise PermissionError(f"cannot read {path} (permission denied)")
     if not zipfile.is_zipfile(path):  # torch.save writes a zip; a bare pickle is never ours
-        raise ValueError(f"{path} is not a uav-track checkpoint (not a torch zip file; "
-                         "truncated, or written by something else)")
+        raise ValueError(f"{path} is not a readable uav-track checkpoint (truncated or "
+                         "corrupt?): not a torch zip file")
     try:
         with torch.serialization.safe_globals(checkpoint_globals()), warnings.catch_warnings():
             warnings.simplefilter("ignore")
