@@ -11,6 +11,9 @@ in tests/data/seed_hashes.json; without it the script compares against that file
 The parallel-env cases (``-x4``) were re-stored once, after 0.1: each env now draws from its
 own generator (as N independent TrackingEnvs do), which changed their numbers by design.
 The paper-preset cases were re-stored once more when that preset took the paper's OU noise.
+All were re-stored on the library versions a fresh install resolves (:func:`build`), after
+the code of the last landed version was shown to give the same hashes as the new code
+there: the old store's versions gave other bits for the same code.
 """
 
 from __future__ import annotations
@@ -88,6 +91,14 @@ def _update(h, key: str, value: object) -> None:
         h.update(repr(value).encode())
 
 
+def build() -> dict[str, str]:
+    """The library versions seeded bits depend on (BLAS kernels ship inside numpy and torch,
+    the physics inside mujoco): hashes hold only where all three match."""
+    import mujoco
+
+    return {"torch": torch.__version__, "numpy": np.__version__, "mujoco": mujoco.__version__}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--write", action="store_true", help="store the hashes (reference code)")
@@ -100,11 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.write:  # --only updates those cases and keeps the others
         cases = json.loads(STORE.read_text())["cases"] if args.only and STORE.exists() else {}
         cases.update(got)
-        STORE.write_text(json.dumps({"torch": torch.__version__, "cases": cases}, indent=2)
-                         + "\n")
+        STORE.write_text(json.dumps({**build(), "cases": cases}, indent=2) + "\n")
         print(f"wrote {len(got)} cases to {STORE}")
         return 0
-    stored = json.loads(STORE.read_text())["cases"]
+    data = json.loads(STORE.read_text())
+    stored, mine = data["cases"], build()
+    if {k: data.get(k) for k in mine} != mine:
+        print(f"note: the hashes were stored on {({k: data.get(k) for k in mine})}, this is "
+              f"{mine}: a difference may be the libraries', not the code's")
     bad = 0
     print(f"{'case':28s} {'episodes':>9s} {'evals':>6s} {'weights':>8s}")
     for name, h in got.items():

@@ -147,6 +147,8 @@ def _tampered(good_run: Path, tmp_path: Path, edit) -> Path:
     (lambda c: c["loop"].pop("episode"), "lacks ['episode']"),
     (lambda c: c["loop"].update(step=-3), "must be ints >= 0"),
     (lambda c: c.update(obs=[1, 2]), "section 'obs' is a list"),
+    (lambda c: c.update(agent={}), "its 'agent' section is not what uav-track writes"),
+    (lambda c: c["agent"].pop("obs_low"), "its 'agent' section is not what uav-track writes"),
 ])
 def test_a_checkpoint_missing_its_parts_is_one_line(good_run, tmp_path, capsys, edit, said):
     run = _tampered(good_run, tmp_path, edit)
@@ -155,6 +157,29 @@ def test_a_checkpoint_missing_its_parts_is_one_line(good_run, tmp_path, capsys, 
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and said in err, err
+
+
+def test_a_damaged_env_section_is_one_line_on_resume(good_run, tmp_path, capsys):
+    run = _tampered(good_run, tmp_path, lambda c: c.update(env={"num_envs": 1}))
+    assert main(["train", "--resume", str(run)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "its 'env' section is not what" in err, err
+
+
+def test_a_run_from_a_bigger_machine_still_flies_here(good_run, tmp_path, capsys):
+    """Its torch_threads exceeds this machine's cores: flying needs no training threads, so
+    eval takes it; resuming would train with other threads, so it is refused in one line."""
+    def more_threads(c):
+        c["config"]["torch_threads"] = 4096
+
+    run = _tampered(good_run, tmp_path, more_threads)
+    cfg = json.loads((run / "config.json").read_text())
+    (run / "config.json").write_text(json.dumps({**cfg, "torch_threads": 4096}))
+    assert main(["eval", str(run), "--out", str(tmp_path / "ev")]) == 0
+    assert (tmp_path / "ev" / "metrics.json").exists()
+    assert main(["train", "--resume", str(run)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "torch_threads=4096 is more than this machine's" in err, err
 
 
 # ---------------------------------------------------------------- resume reads the CSVs back

@@ -197,9 +197,13 @@ def test_seeded_results_match_hashes_stored_before_the_task_core(tmp_path):
     spec = importlib.util.spec_from_file_location("seed_hashes", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    stored = json.loads(mod.STORE.read_text())
-    if stored["torch"] != torch.__version__:
-        pytest.skip(f"hashes stored with torch {stored['torch']}")
+    stored, build = json.loads(mod.STORE.read_text()), mod.build()
+    if {k: stored.get(k) for k in build} != build:
+        # Bits pinned for other library builds cannot be checked here; what holds on any
+        # build is that a seed gives one result.
+        name = "cddpg-track"
+        assert mod.run_case(name, tmp_path / "a") == mod.run_case(name, tmp_path / "b")
+        return
     for name in mod.CASES:
         assert mod.run_case(name, tmp_path) == stored["cases"][name], name
 

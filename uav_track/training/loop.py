@@ -22,10 +22,12 @@ process at a time owns a run folder (:class:`~uav_track.training.files.RunLock`)
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import shutil
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +38,7 @@ import torch
 from uav_track.agents import agent_from_state_dict, make_agent
 from uav_track.agents.base import ActorCriticAgent
 from uav_track.atomic import atomic_path
+from uav_track.config_checks import machine_cores
 from uav_track.evaluation import evaluate
 from uav_track.progress import progress_bar
 from uav_track.training.config import EnvConfig, TrainConfig
@@ -91,8 +94,32 @@ def load_run(checkpoint_path: str | Path) -> LoadedRun:
     """The agent in a checkpoint file (or a run folder's checkpoints/last.pt) and the
     TrainConfig it was trained with, so it can be flown on the env it learned."""
     ckpt = load_checkpoint(checkpoint_path)
-    return LoadedRun(agent_from_state_dict(ckpt["agent"]), TrainConfig.from_dict(ckpt["config"]),
-                     Path(checkpoint_path))
+    config = dict(ckpt["config"])
+    # Flying a policy uses no training threads: a run from a machine with more cores than
+    # this one still flies here (resume keeps refusing, as its numbers may depend on them).
+    threads = config.get("torch_threads")
+    if type(threads) is int and threads > machine_cores():
+        config["torch_threads"] = machine_cores()
+    try:
+        run_config = TrainConfig.from_dict(config)
+    except (TypeError, KeyError) as e:
+        raise ValueError(f"{checkpoint_path}: its config is not a valid TrainConfig "
+                         f"({type(e).__name__}: {e})") from None
+    with _named_damage(checkpoint_path, "agent"):
+        agent = agent_from_state_dict(ckpt["agent"])
+    return LoadedRun(agent, run_config, Path(checkpoint_path))
+
+
+@contextlib.contextmanager
+def _named_damage(path: str | Path, section: str) -> Iterator[None]:
+    """A checkpoint section whose inner keys or types are not what this version wrote is a
+    one-line ValueError naming the file, not a KeyError from deep inside a load."""
+    try:
+        yield
+    except (KeyError, TypeError, AttributeError, IndexError) as e:
+        raise ValueError(f"{path}: its {section!r} section is not what uav-track writes "
+                         f"({type(e).__name__}: {str(e)[:160]}); the file is damaged or from "
+                         "another version") from None
 
 
 def load_agent(checkpoint_path: str | Path) -> ActorCriticAgent:
@@ -279,7 +306,8 @@ def _start(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
     if checkpoint is None:
         return _LoopState(next_eval=config.eval_every or config.total_steps,
                           next_checkpoint=config.checkpoint_every or config.total_steps)
-    agent.load_state_dict(checkpoint["agent"])
+    with _named_damage(run_dir / "checkpoints" / "last.pt", "agent"):
+        agent.load_state_dict(checkpoint["agent"])
     ls = _LoopState(**checkpoint["loop"])
     truncate_csv(run_dir / "metrics.csv", METRIC_FIELDS, ls.episode, "episode")
     truncate_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS, ls.n_evals, "step")
@@ -335,7 +363,8 @@ def _run(config: TrainConfig, run_dir: Path, env: Any, checkpoint: dict[str, Any
     else:
         if checkpoint["complete"]:
             return _result(run_dir, agent)
-        env.load_state_dict(checkpoint["env"])
+        with _named_damage(run_dir / "checkpoints" / "last.pt", "env"):
+            env.load_state_dict(checkpoint["env"])
         obs = checkpoint["obs"].copy()
         ep_reward, ep_steps, ep_dist = (checkpoint[k].copy() for k in
                                         ("ep_reward", "ep_steps", "ep_dist"))
