@@ -96,3 +96,20 @@ def test_the_presets_are_the_recipes_the_report_measured(recipe, smooth):
                              progress=False, env={"plant": run["plant"]})
         assert cfg.to_dict() == stored.to_dict(), path
         assert cfg.agent.action_smoothness == smooth
+
+
+def test_train_states_when_steps_round_up_to_the_envs(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--preset", "tracking", "--num-envs", "4", "--steps", "130",
+                 "--out", str(out), "--no-progress", "--set", "eval_every=0",
+                 "--set", "agent.learning_starts=50", "--set", "agent.batch_size=16"]) == 0
+    text = capsys.readouterr().out
+    assert "note: 130 steps over 4 envs run to 132" in text
+    assert "the actor alone, the learned policy" in text
+    from uav_track.training import load_checkpoint
+
+    assert load_checkpoint(out)["loop"]["step"] == 132
+    # Fewer steps than envs would silently become one step per env: refused.
+    assert main(["train", "--preset", "tracking", "--num-envs", "16", "--steps", "10",
+                 "--out", str(tmp_path / "x")]) == 2
+    assert "total_steps=10 is fewer than num_envs=16" in capsys.readouterr().err
