@@ -280,7 +280,8 @@ def test_overwrite_replaces_a_run(tmp_path):
     out = tmp_path / "run"
     train(tiny(out, steps=40))
     first = (out / "metrics.csv").read_bytes()
-    assert main(["train", "--preset", "tracking", "--steps", "80", "--out", str(out),
+    assert main(["train", "--plant", "point_mass", "--preset",
+                 "tracking", "--steps", "80", "--out", str(out),
                  "--overwrite", "--no-progress",
                  "--set", "eval_every=0", "--set", "env.max_episode_steps=40",
                  *[f"--set=agent.{k}={json.dumps(list(v) if isinstance(v, tuple) else v)}"
@@ -297,6 +298,10 @@ def test_overwrite_replaces_a_run(tmp_path):
                   "strerror: Permission denied"), "(Permission denied)"),
     (PermissionError(13, "Permission denied"), "(Permission denied)"),
     (OSError(28, "No space left on device"), "(the disk is full)"),
+    # What torch's zip writer says when a write comes up short on a full disk (seen on a
+    # full tmpfs): no OS error, only a position mismatch.
+    (RuntimeError("[enforce fail at inline_container.cc:672] . unexpected pos 704 vs 598"),
+     "(the disk is full)"),
 ])
 def test_a_failed_save_names_its_real_cause(tmp_path, monkeypatch, raised, said):
     def save(*args, **kwargs):
@@ -306,4 +311,4 @@ def test_a_failed_save_names_its_real_cause(tmp_path, monkeypatch, raised, said)
     with pytest.raises(OSError) as e:
         files.atomic_torch_save({}, tmp_path / "checkpoints" / "last.pt")
     assert said in str(e.value) and "\n" not in str(e.value)
-    assert "disk is full" not in str(e.value) or "space" in str(raised)
+    assert ("disk is full" in str(e.value)) == (said == "(the disk is full)")

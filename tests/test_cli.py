@@ -39,8 +39,8 @@ def test_console_script_help():
 # ------------------------------------------------------------------ the run travels
 def _tiny_run(tmp_path, *extra):
     out = tmp_path / "run"
-    args = ["train", "--algo", "cddpg", "--preset", "tracking", "--steps", "120", "--out",
-            str(out), "--no-progress",
+    args = ["train", "--algo", "cddpg", "--plant", "point_mass", "--preset", "tracking",
+            "--steps", "120", "--out", str(out), "--no-progress",
             "--set", "eval_every=0", "--set", "agent.learning_starts=50",
             "--set", "agent.batch_size=16", "--set", "env.max_episode_steps=40", *extra]
     assert main(args) == 0
@@ -83,7 +83,8 @@ def test_train_refuses_a_used_folder_unless_asked(tmp_path, capsys):
     assert main(["train", "--steps", "60", "--out", str(run), "--no-progress"]) == 2
     assert "already holds a run" in capsys.readouterr().err
     assert (run / "metrics.csv").read_text() == before
-    assert main(["train", "--preset", "tracking", "--steps", "60", "--out", str(run),
+    assert main(["train", "--plant", "point_mass", "--preset",
+                 "tracking", "--steps", "60", "--out", str(run),
                  "--no-progress", "--overwrite", "--set", "eval_every=0"]) == 0
 
 

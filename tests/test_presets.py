@@ -100,7 +100,8 @@ def test_the_presets_are_the_recipes_the_report_measured(recipe, smooth):
 
 def test_train_states_when_steps_round_up_to_the_envs(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["train", "--preset", "tracking", "--num-envs", "4", "--steps", "130",
+    assert main(["train", "--plant", "point_mass", "--preset",
+                 "tracking", "--num-envs", "4", "--steps", "130",
                  "--out", str(out), "--no-progress", "--set", "eval_every=0",
                  "--set", "agent.learning_starts=50", "--set", "agent.batch_size=16"]) == 0
     text = capsys.readouterr().out
@@ -110,6 +111,7 @@ def test_train_states_when_steps_round_up_to_the_envs(tmp_path, capsys):
 
     assert load_checkpoint(out)["loop"]["step"] == 132
     # Fewer steps than envs would silently become one step per env: refused.
-    assert main(["train", "--preset", "tracking", "--num-envs", "16", "--steps", "10",
+    assert main(["train", "--plant", "point_mass", "--preset",
+                 "tracking", "--num-envs", "16", "--steps", "10",
                  "--out", str(tmp_path / "x")]) == 2
     assert "total_steps=10 is fewer than num_envs=16" in capsys.readouterr().err

@@ -411,7 +411,8 @@ def test_parallel_quadrotors_are_checked_against_the_machines_memory(
 
 # --------------------------------------------------------------- 5. a full disk
 def tiny_train_args(out: Path, steps: int = 600) -> list[str]:
-    args = ["train", "--preset", "tracking", "--steps", str(steps), "--out", str(out),
+    args = ["train", "--plant", "point_mass", "--preset",
+            "tracking", "--steps", str(steps), "--out", str(out),
             "--no-progress",
             "--set", "checkpoint_every=150", "--set", "eval_every=0",
             "--set", "env.max_episode_steps=40"]

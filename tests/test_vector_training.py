@@ -143,7 +143,8 @@ def test_cli_trains_with_parallel_envs(tmp_path, capsys):
     from uav_track.cli import main
 
     out = tmp_path / "run"
-    assert main(["train", "--preset", "tracking", "--num-envs", "4", "--steps", "400", "--out",
+    assert main(["train", "--plant", "point_mass", "--preset",
+                 "tracking", "--num-envs", "4", "--steps", "400", "--out",
                  str(out), "--no-progress", "--set", "eval_every=0", "--set", "agent.batch_size=16",
                  "--set", "agent.learning_starts=100"]) == 0
     assert "final helix evaluation" in capsys.readouterr().out

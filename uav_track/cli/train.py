@@ -17,12 +17,13 @@ from uav_track.names import ALGORITHMS, OBS_MODES, PLANTS, PRESETS, REWARDS
 _FLAG_KEYS = {"algo": "agent.algo", "plant": "env.plant", "obs_mode": "env.obs_mode",
               "reward": "env.reward", "seed": "seed", "steps": "total_steps",
               "num_envs": "num_envs", "out": "run_dir"}
-_DEFAULTS = {"algo": "cddpg", "plant": "point_mass", "seed": 0}
+# The quadrotor is the project's main plant (the README's default rung).
+_DEFAULTS = {"algo": "cddpg", "plant": "quadrotor", "seed": 0}
 
 
 def add_train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", default=None, choices=ALGORITHMS, help="default cddpg")
-    p.add_argument("--plant", default=None, choices=PLANTS, help="default point_mass")
+    p.add_argument("--plant", default=None, choices=PLANTS, help="default quadrotor")
     p.add_argument("--preset", default=None, choices=PRESETS, type=name_of("preset"),
                    help="named training recipe (`uav-track config --presets` lists them; "
                         "default: the best measured one for --algo, log_reward for DDPG and "

@@ -8,7 +8,6 @@ import json
 import os
 import pickle
 import re
-import shutil
 import warnings
 import zipfile
 from pathlib import Path
@@ -130,21 +129,18 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
         with atomic_path(path) as tmp:
             torch.save(obj, tmp)
     except (OSError, RuntimeError) as e:
-        code, why = _write_failure(e, path.parent)
+        code, why = _write_failure(e)
         raise OSError(code, f"cannot write {path} ({why}); the previous checkpoint is "
                             "kept") from None
 
 
-LOW_DISK_BYTES = 16 << 20
-"""Free space below which an unexplained write failure is put down to a full disk: torch's
-zip writer reports a short write only as a position mismatch ("unexpected pos")."""
-
-
-def _write_failure(e: OSError | RuntimeError, folder: Path) -> tuple[int, str]:
+def _write_failure(e: OSError | RuntimeError) -> tuple[int, str]:
     """(errno, reason) of a failed save. torch's C++ writer raises RuntimeError with the OS's
-    strerror in its text when it cannot open a file, and no reason when a write runs short."""
+    strerror in its text when it cannot open a file, and only a position mismatch
+    ("unexpected pos", "file write failed") when a write comes up short: the disk filled."""
     text = str(e)
-    if (isinstance(e, OSError) and e.errno == errno.ENOSPC) or "No space left" in text:
+    if (isinstance(e, OSError) and e.errno == errno.ENOSPC) or "No space left" in text \
+            or "unexpected pos" in text or "file write failed" in text:
         return errno.ENOSPC, "the disk is full"
     if isinstance(e, OSError) and e.errno is not None:
         return e.errno, e.strerror or os.strerror(e.errno)
@@ -153,12 +149,6 @@ def _write_failure(e: OSError | RuntimeError, folder: Path) -> tuple[int, str]:
         reason = found.group(1).strip()
         codes = {os.strerror(c): c for c in (errno.EACCES, errno.EROFS, errno.EPERM)}
         return codes.get(reason, errno.EIO), reason
-    try:
-        free = shutil.disk_usage(folder).free
-    except OSError:
-        free = None
-    if free is not None and free < LOW_DISK_BYTES:
-        return errno.ENOSPC, f"the disk is full: {free >> 10} KB free"
     return errno.EIO, f"{type(e).__name__}: {(text.splitlines() or [''])[0]}"
 
 
