@@ -14,14 +14,15 @@ reproduce`` writes under ``runs/``).
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import time
 from pathlib import Path
 
 from uav_track import experiments as ex
+from uav_track.atomic import write_json
 from uav_track.experiments.cli import add_reproduce_seed_args, reproduce_seed_args
+from uav_track.experiments.outputs import check_file, check_not_in_a_run
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -49,13 +50,20 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     try:
+        if args.json:  # checked with the other outputs, before any run starts
+            check_file(args.json.resolve(), "--json")
+            check_not_in_a_run(args.json.resolve(), "--json")
         res = ex.reproduce(args.out, args.budget, reproduce_seed_args(args),
                            backend=args.backend, workers=args.workers,
                            ray_address=args.ray_address, preset=args.preset,
                            docs_path=args.docs, progress=True)
-    except (ValueError, ImportError) as e:
-        print(f"reproduce: error: {e}", file=sys.stderr)
+    except (ValueError, ImportError, OSError, RuntimeError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        print(f"reproduce: error: {msg}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
     wall = time.perf_counter() - t0
     print(ex.format_verdicts(res.verdicts))
     print(f"{len(res.grid.executed)} runs ran ({len(res.grid.failed)} failed), "
@@ -64,8 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         data = res.to_dict() | {"args": {k: str(v) for k, v in vars(args).items()},
                                 "machine": platform.platform(), "python": platform.python_version()}
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(data, indent=2) + "\n")
+        write_json(args.json, data)
     return 1 if res.grid.failed else 0
 
 

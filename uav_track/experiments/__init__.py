@@ -12,7 +12,9 @@ last act: that file is the completion marker and holds the run's typed record
 (:mod:`.records`). An interrupted grid run again skips finished runs; a run cut mid-training
 continues from its checkpoint (:func:`uav_track.training.resume`). A run that raises writes
 ``error.json`` (message and traceback) instead; it is reported in every table and retried by
-the next call. Backends: a local process pool, or Ray (:mod:`.ray_backend`).
+the next call. Backends: a local process pool, or Ray (:mod:`.ray_backend`). ``compare`` and
+``reproduce`` check every path they write before any run starts and hold a lock on their
+``--out`` (:mod:`.outputs`); a record is checked against its schema when read back.
 
 :mod:`.stats`, :mod:`.tables` and :mod:`.figures` turn records into numbers, tables and
 figures; :mod:`.claims` checks the paper's claims; :mod:`.reports` writes the ``compare`` and

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from uav_track.experiments.grid import RunSpec
 from uav_track.experiments.records import RESULT_FILE
-from uav_track.experiments.run import Done, crash_record, run_one
+from uav_track.experiments.run import Done, crash_record, run_one, save_record
 
 CONNECT_TIMEOUT_S = 10.0
 """How long a cluster address may take to accept a connection."""
@@ -124,7 +124,8 @@ def run_ray(todo: list[RunSpec], workers: int | None, address: str | None, done:
                     except RayError as e:  # the worker died, not the run
                         record = crash_record(spec, e)
                     if record.ok and not (Path(spec.run_dir) / RESULT_FILE).exists():
-                        record.save()  # the record came back even if the folder did not
+                        # The record came back even if the folder did not.
+                        record = save_record(record)
                     done(spec, record)
         except BaseException:
             for ref in pending:

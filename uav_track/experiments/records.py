@@ -40,8 +40,10 @@ episodes flown before the C-Net faded without storing every episode in result.js
 
 
 def atomic_write_json(path: Path, data: Any) -> None:
+    """Strict JSON (:func:`uav_track.atomic.dumps_json`: a non-finite float is written as
+    null and named in a ``"nonfinite"`` field, which :func:`load_record` reads back)."""
     # Readers (a rerun, another grid) see the old file or the whole new one, never half.
-    atomic.write_text(path, json.dumps(data, indent=2, default=str) + "\n")
+    atomic.write_text(path, atomic.dumps_json(data, indent=2, default=str) + "\n")
 
 
 # ------------------------------------------------------------------------------ training
@@ -313,19 +315,44 @@ def as_records(records: Sequence[RunRecord | Mapping[str, Any]]) -> list[RunReco
 
 
 def load_record(spec: RunSpec) -> RunRecord:
-    """The run's record: result.json, else error.json, else status "missing"."""
+    """The run's record: result.json, else error.json, else status "missing".
+
+    A file that is not a record of this run (not JSON, a field of the wrong type, another
+    run's spec) is a ValueError naming the file: it is never read as a finished run with
+    numbers missing, nor retried over, which would overwrite it.
+    """
     run_dir = Path(spec.run_dir)
-    for name in (RESULT_FILE, ERROR_FILE):
+    for name, status in ((RESULT_FILE, "ok"), (ERROR_FILE, "failed")):
         path = run_dir / name
         if path.exists():
-            data = json.loads(path.read_text())
-            if _identity(data.get("spec")) != spec.identity():
-                raise ValueError(
-                    f"{path} belongs to a different run ({data.get('spec')}); use another "
-                    f"output folder or delete {run_dir}"
-                )
-            return RunRecord.from_json(data)
+            return read_record(path, spec, status)
     return RunRecord(spec, "missing", error="not run (yet)")
+
+
+def read_record(path: Path, spec: RunSpec, status: str) -> RunRecord:
+    """The record in ``path`` (result.json: ``status`` "ok"; error.json: "failed") of the
+    run ``spec``, checked against the record's schema (see :func:`check_record`)."""
+    again = "; delete it to run the run again"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ValueError(f"{path} is not a readable run record ({type(e).__name__}: "
+                         f"{str(e).splitlines()[0] if str(e) else ''}){again}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a run record: it holds a JSON "
+                         f"{_JSON_TYPES.get(type(data), type(data).__name__)}, not an "
+                         f"object{again}")
+    if _identity(data.get("spec")) != spec.identity():
+        raise ValueError(
+            f"{path} belongs to a different run ({data.get('spec')}); use another "
+            f"output folder or delete {spec.run_dir}"
+        )
+    try:
+        restore_nonfinite(data)
+        check_record(data, status, spec)
+    except InvalidRecord as e:
+        raise ValueError(f"{path} is not a valid run record: {e}{again}") from None
+    return RunRecord.from_json(data)
 
 
 def _identity(data: Any) -> dict[str, Any] | None:
@@ -333,3 +360,136 @@ def _identity(data: Any) -> dict[str, Any] | None:
         return RunSpec.from_dict(data).identity()
     except (TypeError, KeyError, ValueError):  # not a spec of this version or an older one
         return None
+
+
+# ------------------------------------------------------------------------------ the schema
+class InvalidRecord(Exception):
+    """A record field that is missing or of the wrong type: where, and what it should be."""
+
+
+_JSON_TYPES = {list: "array", str: "string", int: "number", float: "number", bool: "boolean",
+               type(None): "null", dict: "object"}
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _is_bin(v: Any) -> bool:
+    return (isinstance(v, list) and len(v) == 2 and isinstance(v[0], int)
+            and not isinstance(v[0], bool) and _is_number(v[1]))
+
+
+_KINDS = {
+    "an int": lambda v: isinstance(v, int) and not isinstance(v, bool),
+    "a number": _is_number,
+    "a number or null": lambda v: v is None or _is_number(v),
+    "true or false": lambda v: isinstance(v, bool),
+    "a string": lambda v: isinstance(v, str),
+    "a string or null": lambda v: v is None or isinstance(v, str),
+    "an object": lambda v: isinstance(v, dict),
+    "an object or null": lambda v: v is None or isinstance(v, dict),
+    "a list of [episodes, steps] pairs": lambda v: isinstance(v, list) and all(map(_is_bin, v)),
+}
+_MISSING = object()
+_TRAIN_KINDS = {"episodes": "an int", "n_evals": "an int", "episode_steps": "a number",
+                "train_wall_s": "a number", "actor_measured": "true or false",
+                "episode_bins": "a list of [episodes, steps] pairs"}
+"""The TrainSummary fields that are not "a number or null"."""
+_FLIGHT_KINDS = {"completed": "true or false", "failure": "a string or null"}
+"""The flight metrics that are not "a number or null" (every other one is a number)."""
+
+
+def _expect(data: dict[str, Any], key: str, kind: str, where: str = "",
+            required: bool = False) -> None:
+    value = data.get(key, _MISSING)
+    if value is _MISSING:
+        if required:
+            raise InvalidRecord(f"{where}{key} is missing")
+        return
+    if not _KINDS[kind](value):
+        shown = json.dumps(value, default=str)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise InvalidRecord(f"{where}{key} is {shown}, not {kind}")
+
+
+def _check_flights(data: dict[str, Any], key: str, required: bool) -> None:
+    _expect(data, key, "an object", required=required)
+    for plant, by_traj in data.get(key, {}).items():
+        _expect(data[key], plant, "an object", f"{key}.")
+        for traj in by_traj:
+            where = f"{key}.{plant}."
+            _expect(by_traj, traj, "an object", where)
+            flight = by_traj[traj]
+            where += f"{traj}."
+            if "error" in flight:  # a flight that could not fly: its error only
+                _expect(flight, "error", "a string", where)
+                continue
+            for metric in flight:
+                _expect(flight, metric, _FLIGHT_KINDS.get(metric, "a number or null"), where)
+
+
+def check_record(data: dict[str, Any], status: str, spec: RunSpec) -> None:
+    """Raise :class:`InvalidRecord` unless ``data`` is a record of status ``status`` with
+    every field the tables, figures and claims read of the type they read it as (a missing
+    optional field is what an earlier version did not write, and reads as its default)."""
+    _expect(data, "status", "a string", required=True)
+    if data["status"] != status:
+        raise InvalidRecord(f"status is {data['status']!r}, not {status!r}")
+    _expect(data, "wall_time_s", "a number or null")
+    if status != "ok":
+        _expect(data, "error", "a string or null")
+        _expect(data, "traceback", "a string or null")
+        return
+    _expect(data, "config", "an object or null")
+    _expect(data, "train", "an object" if spec.trained else "an object or null",
+            required=spec.trained)
+    train = data.get("train") or {}
+    for f in dataclasses.fields(TrainSummary):
+        _expect(train, f.name, _TRAIN_KINDS.get(f.name, "a number or null"), "train.")
+    _check_flights(data, "eval", required=True)
+    _check_flights(data, "eval_actor", required=False)
+
+
+def restore_nonfinite(data: dict[str, Any]) -> None:
+    """Put back the non-finite floats that :func:`atomic_write_json` wrote as null (named in
+    the record's ``"nonfinite"`` field, which is removed), so a record reads as it was."""
+    named = data.pop("nonfinite", None)
+    if named is None:
+        return
+    if not (isinstance(named, dict) and all(v in ("inf", "-inf", "nan") for v in
+                                            named.values())):
+        raise InvalidRecord('nonfinite is not an object of field: "inf", "-inf" or "nan"')
+    for key, text in named.items():
+        if not _put(data, key.split("."), float(text)):
+            raise InvalidRecord(f"nonfinite names {key}, which is not a null field of the "
+                                "record")
+
+
+def _put(node: Any, parts: list[str], value: float) -> bool:
+    """Set the null at the dotted path ``parts`` below ``node`` to ``value`` (a key may hold
+    dots itself: the longest key that matches is tried first)."""
+    if isinstance(node, list):
+        if not parts[0].isdigit() or int(parts[0]) >= len(node):
+            return False
+        i = int(parts[0])
+        if len(parts) == 1:
+            if node[i] is not None:
+                return False
+            node[i] = value
+            return True
+        return _put(node[i], parts[1:], value)
+    if not isinstance(node, dict):
+        return False
+    for n in range(len(parts), 0, -1):
+        key = ".".join(parts[:n])
+        if key not in node:
+            continue
+        if n == len(parts):
+            if node[key] is not None:
+                return False
+            node[key] = value
+            return True
+        if _put(node[key], parts[n:], value):
+            return True
+    return False

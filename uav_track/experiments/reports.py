@@ -26,6 +26,7 @@ from uav_track.experiments.claims import (
 )
 from uav_track.experiments.figures import grid_figures
 from uav_track.experiments.grid import ACCURACY_RADIUS, EVAL_POINTS, EVAL_SEED, RunSpec, make_grid
+from uav_track.experiments.outputs import GridLock, check_outputs
 from uav_track.experiments.records import BETA_FADED, atomic_write_json
 from uav_track.experiments.runners import GridResult, run_grid
 from uav_track.experiments.tables import (
@@ -67,12 +68,26 @@ def compare(
     figures: bool = True,
 ) -> CompareResult:
     """Run a grid (see :func:`~uav_track.experiments.grid.make_grid`) and write
-    ``results.md``, ``results.csv`` and ``figures/`` into ``out_dir``."""
+    ``results.md``, ``results.csv`` and ``figures/`` into ``out_dir``.
+
+    Every output path is checked before any run starts, and ``out_dir`` is locked
+    (:class:`~uav_track.experiments.outputs.GridLock`) until the tables are written: a
+    second grid on it fails at once, naming the pid that holds it."""
     specs = make_grid(out_dir, algos, plants, seeds, total_steps, overrides=overrides,
                       preset=preset)
+    out = Path(out_dir).resolve()
+    check_outputs(out, [s.run_dir for s in specs], files=[out / "results.md", out / "results.csv"],
+                  folders=[out / "figures"] if figures else [])
+    with GridLock(out):
+        return _compare(out, specs, total_steps, preset, backend, workers, ray_address,
+                        progress, figures)
+
+
+def _compare(out: Path, specs: list[RunSpec], total_steps: int, preset: str, backend: str,
+             workers: int | None, ray_address: str | None, progress: bool, figures: bool
+             ) -> CompareResult:
     grid = run_grid(specs, backend=backend, workers=workers, ray_address=ray_address,
                     progress=progress)
-    out = Path(out_dir)
     for folder in (out, out / "figures"):  # a killed report's half-written files
         atomic.remove_stale_temps(folder)
     rows = summarize(grid.records)
@@ -166,16 +181,32 @@ def reproduce(
     tables). The page goes to ``docs_path`` (default ``out_dir/results.md``; relative paths
     are taken from the working directory), with results.csv and ``figures/`` beside it.
     ``preset`` "paper" is the paper's protocol (catch episodes, paper reward and state);
-    "tracking" the tracking-oriented training.
+    "tracking" the tracking-oriented training. As :func:`compare`, every output path is
+    checked before any run starts and ``out_dir`` is locked until the page is written.
     """
     t0 = time.perf_counter()
     seeds = reproduce_seeds(seeds, plants)
     specs = reproduce_specs(out_dir, budget, seeds, preset)
+    out = Path(out_dir).resolve()
+    docs = (out / "results.md" if docs_path is None else Path(docs_path)).resolve()
+    check_outputs(out, [s.run_dir for s in specs],
+                  files=[docs, docs.with_suffix(".csv"), out / "reproduce.json"],
+                  folders=[docs.parent / "figures"])
+    if docs.suffix != ".md":
+        raise ValueError(f"the results page {docs} must be a .md file (its CSV and figures/ "
+                         "go beside it)")
+    with GridLock(out):
+        return _reproduce(t0, out, docs, specs, budget, seeds, backend, workers, ray_address,
+                          preset, progress)
+
+
+def _reproduce(t0: float, out: Path, docs: Path, specs: list[RunSpec], budget: int,
+               seeds: Mapping[str, int], backend: str, workers: int | None,
+               ray_address: str | None, preset: str, progress: bool) -> ReproduceResult:
     grid = run_grid(specs, backend=backend, workers=workers, ray_address=ray_address,
                     progress=progress)
     rows = summarize(grid.records)
     verdicts = check_claims(grid.records)
-    docs = (Path(out_dir) / "results.md" if docs_path is None else Path(docs_path)).resolve()
     for folder in (docs.parent, docs.parent / "figures"):
         atomic.remove_stale_temps(folder)
     figs = grid_figures(grid.records, docs.parent / "figures")
@@ -184,7 +215,7 @@ def reproduce(
     atomic.write_text(docs, _reproduce_markdown(rows, verdicts, grid, figs, docs, budget, seeds,
                                                 preset, backend, wall))
     result = ReproduceResult(verdicts, rows, grid, docs, wall)
-    atomic_write_json(Path(out_dir) / "reproduce.json", result.to_dict())
+    atomic_write_json(out / "reproduce.json", result.to_dict())
     return result
 
 

@@ -6,14 +6,17 @@ in ``eval_actor/``), so that no accuracy figure measures the C-Net's hand-writte
 
 :func:`run_one` never raises on a run's own error: the record says "failed". The backends
 (:mod:`uav_track.experiments.runners`, :mod:`uav_track.experiments.ray_backend`) call it.
+It writes or clears nothing in the run folder before it holds the folder's lock
+(:class:`~uav_track.training.RunLock`), so a folder another process trains in is left as it is.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import json
-import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -68,19 +71,47 @@ def _evaluations(policy: Any, spec: RunSpec, env_cfg: Any, settle_time: float,
     return out
 
 
-def _train(spec: RunSpec) -> RunRecord:
+def _saved_config(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):  # none, or unreadable: not this config
+        return None
+
+
+def _resumes(spec: RunSpec) -> bool:
+    """Whether the run resumes: its folder holds a checkpoint of this very config (read
+    under the folder's lock). Otherwise train() starts it afresh and, under its own lock,
+    clears what an earlier config left (a checkpoint a later resume() would pick up)."""
+    run_dir = Path(spec.run_dir)
+    return ((run_dir / "checkpoints" / "last.pt").exists()
+            and _saved_config(run_dir / "config.json") == json.loads(json.dumps(
+                build_config(spec).to_dict())))
+
+
+def _check_still_ours(spec: RunSpec) -> None:
+    """Under the lock again after training: the folder still holds this run's config, so no
+    other writer's run (one that took the folder between the locks) is recorded as this."""
     from uav_track import training
 
+    changed = training.config_differences(
+        training.read_run_config(spec.run_dir).to_dict(), build_config(spec).to_dict())
+    if changed:
+        raise RuntimeError(f"{Path(spec.run_dir) / 'config.json'} changed while the run "
+                           f"trained ({', '.join(changed)}): another process wrote the "
+                           "folder; run the grid again")
+
+
+def _fit(spec: RunSpec, resume: bool) -> Any:
+    """Train (or resume) the agent; training.train/resume hold the run's lock themselves."""
+    from uav_track import training
+
+    if resume:
+        return training.resume(spec.run_dir)  # an interrupted run goes on where it stopped
+    return training.train(build_config(spec))
+
+
+def _trained_record(spec: RunSpec, result: Any) -> RunRecord:
     config = build_config(spec)
-    run_dir = Path(spec.run_dir)
-    saved = run_dir / "config.json"
-    if ((run_dir / "checkpoints" / "last.pt").exists() and saved.exists()
-            and json.loads(saved.read_text()) == json.loads(json.dumps(config.to_dict()))):
-        result = training.resume(run_dir)  # an interrupted run goes on where it stopped
-    else:
-        # A checkpoint of some earlier config would be picked up by a later resume().
-        shutil.rmtree(run_dir / "checkpoints", ignore_errors=True)
-        result = training.train(config)
     flights = _evaluations(result.agent, spec, config.env, config.eval_settle_time,
                            config.env.obs_mode)
     actor_flights: Flights = {}
@@ -95,33 +126,88 @@ def _train(spec: RunSpec) -> RunRecord:
                      actor_flights=actor_flights)
 
 
-def _run_one(spec: RunSpec) -> RunRecord:
-    if spec.trained:
-        return _train(spec)
+def _reference_record(spec: RunSpec) -> RunRecord:
     policy, env_cfg, settle_time = reference.setup(spec)
     return RunRecord(spec, "ok", flights=_evaluations(policy, spec, env_cfg, settle_time, None))
+
+
+class FolderInUse(RuntimeError):
+    """Another process holds the run folder's lock: this run leaves the folder alone."""
+
+
+@contextlib.contextmanager
+def _locked(run_dir: Path) -> Iterator[None]:
+    """Hold the run folder's :class:`~uav_track.training.RunLock` for the block
+    (FolderInUse if another process holds it)."""
+    from uav_track.training import RunLock
+
+    lock = RunLock(run_dir)
+    try:
+        lock.acquire()
+    except RuntimeError as e:
+        raise FolderInUse(str(e)) from None
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+def _run_one(spec: RunSpec) -> RunRecord:
+    """Train (or fly), evaluate and save: the folder is only written or cleared under its
+    lock."""
+    t0 = time.perf_counter()
+    run_dir = Path(spec.run_dir)
+    result = None
+    if spec.trained:
+        with _locked(run_dir):
+            atomic.remove_stale_temps_below(run_dir)  # a killed worker's half-written files
+            resume = _resumes(spec)
+        # Released for train/resume, which take it themselves: a writer that takes the folder
+        # in between makes them fail with "in use" before they touch it.
+        result = _fit(spec, resume)
+    with _locked(run_dir):
+        if spec.trained:
+            _check_still_ours(spec)
+            record = _trained_record(spec, result)
+        else:
+            atomic.remove_stale_temps_below(run_dir)
+            record = _reference_record(spec)
+        record.wall_time_s = time.perf_counter() - t0
+        record.save()
+    return record
 
 
 def run_one(spec: RunSpec) -> RunRecord:
     """Train and evaluate one run; write and return its record (never raises on run errors).
 
     The record is ``result.json`` (status "ok") or, if anything raised, ``error.json`` (status
-    "failed", the message and the traceback).
+    "failed", the message and the traceback). A run folder another process holds (its lock,
+    :class:`~uav_track.training.RunLock`) is left untouched, nothing removed or written: the
+    record returned says "failed" and why, and is not saved (a rerun retries the run).
     """
-    Path(spec.run_dir).mkdir(parents=True, exist_ok=True)
-    atomic.remove_stale_temps_below(spec.run_dir)  # a killed worker's half-written files
     t0 = time.perf_counter()
     try:
-        record = _run_one(spec)
+        return _run_one(spec)
+    except FolderInUse as e:
+        return RunRecord.failed(spec, e, wall_time_s=time.perf_counter() - t0)
     except Exception as e:  # recorded, reported, retried; never dropped
-        record = RunRecord.failed(spec, e)
-    record.wall_time_s = time.perf_counter() - t0
-    record.save()
+        return save_record(RunRecord.failed(spec, e, wall_time_s=time.perf_counter() - t0))
+
+
+def save_record(record: RunRecord) -> RunRecord:
+    """Write ``record`` under its run folder's lock. A folder another process holds now is
+    left alone: the record comes back failed, saying so, and unsaved."""
+    try:
+        with _locked(Path(record.spec.run_dir)):
+            record.save()
+    except FolderInUse as e:
+        why = record.error or ""
+        if str(e) not in why:
+            why = f"{why}; not recorded: {e}" if why else f"not recorded: {e}"
+        return dataclasses.replace(record, status="failed", error=why)
     return record
 
 
 def crash_record(spec: RunSpec, e: BaseException) -> RunRecord:
     """The record of a run whose worker died (not the run itself): written as error.json."""
-    record = RunRecord.failed(spec, e)
-    record.save()
-    return record
+    return save_record(RunRecord.failed(spec, e))

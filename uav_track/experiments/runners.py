@@ -3,25 +3,30 @@
 ``"local"`` is a process pool (``spawn`` context, one worker per core, one torch thread each;
 ``workers=0`` runs in this process, for debugging); ``"ray"`` submits the same function as Ray
 tasks (:mod:`uav_track.experiments.ray_backend`). Finished runs (result.json) are skipped, a
-run cut mid-training continues from its checkpoint, a failed one is retried.
+run cut mid-training continues from its checkpoint, a failed one is retried. Ctrl-C (or any
+error in the driver) kills the local workers at once: the runs in flight stop at their last
+checkpoint and the next call resumes them, to the records an uninterrupted grid writes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from uav_track.experiments.grid import RunSpec
 from uav_track.experiments.records import RunRecord, load_record
 from uav_track.experiments.run import Done, crash_record, run_one
 
 BACKENDS = ("local", "ray")
+STOP_TIMEOUT_S = 5.0
+"""How long a stopped grid waits for each killed worker to be gone (SIGKILL: at once)."""
 
 
-
-# ------------------------------------------------------------------------------ one run
 # ------------------------------------------------------------------------------ local pool
 def _worker_init(driver: int) -> None:
     # Before torch is imported in the worker: one thread per run, no oversubscription.
@@ -30,6 +35,12 @@ def _worker_init(driver: int) -> None:
     # Ctrl-C reaches the whole process group: the driver handles it, not each worker with a
     # traceback of its own.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # tqdm's default lock is a named semaphore, which a worker the driver kills (Ctrl-C)
+    # cannot unlink: Python then warns of a leak after "interrupted". A worker's bars are
+    # off, so a thread lock does.
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
     _die_with_parent(driver)
 
 
@@ -57,6 +68,34 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored in this block (main thread only; elsewhere Python delivers none)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _stop(pool: Any) -> None:
+    """Stop the pool now: cancel the runs not started and kill the workers, so the runs in
+    flight end at their last checkpoint (the next call resumes them) instead of the pool's
+    own shutdown waiting for each to finish. A second Ctrl-C must not cut this short."""
+    with _sigint_ignored():
+        # The workers are the pool's private field: Python 3.11 has no public way to end
+        # them (3.14's kill_workers).
+        workers = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in workers:
+            proc.kill()  # SIGKILL: checkpoints and records are atomic, a rerun resumes
+        for proc in workers:
+            proc.join(STOP_TIMEOUT_S)
+
+
 def _run_local(todo: list[RunSpec], workers: int, done: Done) -> None:
     if workers == 0:
         for spec in todo:
@@ -70,7 +109,10 @@ def _run_local(todo: list[RunSpec], workers: int, done: Done) -> None:
                                mp_context=multiprocessing.get_context("spawn"),
                                initializer=_worker_init, initargs=(os.getpid(),))
     try:
-        futures = {pool.submit(run_one, spec): spec for spec in todo}
+        # The workers start in submit(): with SIGINT ignored from birth, a Ctrl-C to the
+        # process group while they import is the driver's alone, as it is once they run.
+        with _sigint_ignored():
+            futures = {pool.submit(run_one, spec): spec for spec in todo}
         for fut in as_completed(futures):
             spec = futures[fut]
             try:
@@ -78,8 +120,8 @@ def _run_local(todo: list[RunSpec], workers: int, done: Done) -> None:
             except Exception as e:  # a worker died (e.g. BrokenProcessPool)
                 record = crash_record(spec, e)
             done(spec, record)
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+    except BaseException:  # Ctrl-C, or the driver's own error: no run goes on without it
+        _stop(pool)
         raise
     pool.shutdown()
 
