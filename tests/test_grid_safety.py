@@ -121,26 +121,29 @@ def test_a_held_run_folder_is_left_untouched(tmp_path):
     assert record.ok and training.load_checkpoint(run_dir)["loop"]["step"] == 50
 
 
-def test_a_run_replaced_between_the_locks_is_not_recorded_as_this_one(tmp_path, monkeypatch):
-    # train() takes the run lock itself, so the grid's run releases it around training: a
-    # writer that trains another config there in that window must not become this record.
+def test_a_grid_run_holds_its_folder_from_the_decision_to_the_record(tmp_path, monkeypatch):
+    # One lock from deciding whether to resume, through training, to the saved record: no
+    # other writer can take the folder in between (train and resume use the lock given).
     from uav_track.experiments import run
+    from uav_track.training import RunLock
 
     (spec,) = ex.make_grid(tmp_path, ["ddpg"], ["point_mass"], [0], 50, eval_every=0,
                            reference=False, cross_eval=False)
-    config = Path(spec.run_dir) / "config.json"
-    real = run._fit
+    real, refused = run._fit, []
 
-    def then_another_writer(spec, resume):
-        result = real(spec, resume)
-        config.write_text(json.dumps(json.loads(config.read_text()) | {"total_steps": 80}))
+    def another_writer_tries(spec, resume, lock):
+        for stage in ("before", "after"):
+            if stage == "after":
+                result = real(spec, resume, lock)
+            with pytest.raises(RuntimeError, match="is in use by pid"):
+                RunLock(Path(spec.run_dir)).acquire()
+            refused.append(stage)
         return result
 
-    monkeypatch.setattr(run, "_fit", then_another_writer)
+    monkeypatch.setattr(run, "_fit", another_writer_tries)
     (record,) = ex.run_grid([spec], workers=0).records
-    assert record.status == "failed"
-    assert "config.json changed while the run trained (total_steps)" in record.error
-    assert not (Path(spec.run_dir) / ex.RESULT_FILE).exists()
+    assert record.ok and refused == ["before", "after"]
+    assert (Path(spec.run_dir) / ex.RESULT_FILE).exists()
 
 
 # ---------------------------------------------------------------------------- 2: output paths

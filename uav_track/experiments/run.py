@@ -80,7 +80,7 @@ def _saved_config(path: Path) -> Any:
 
 def _resumes(spec: RunSpec) -> bool:
     """Whether the run resumes: its folder holds a checkpoint of this very config (read
-    under the folder's lock). Otherwise train() starts it afresh and, under its own lock,
+    under the folder's lock). Otherwise train() starts it afresh and, under the same lock,
     clears what an earlier config left (a checkpoint a later resume() would pick up)."""
     run_dir = Path(spec.run_dir)
     return ((run_dir / "checkpoints" / "last.pt").exists()
@@ -88,26 +88,13 @@ def _resumes(spec: RunSpec) -> bool:
                 build_config(spec).to_dict())))
 
 
-def _check_still_ours(spec: RunSpec) -> None:
-    """Under the lock again after training: the folder still holds this run's config, so no
-    other writer's run (one that took the folder between the locks) is recorded as this."""
+def _fit(spec: RunSpec, resume: bool, lock: Any) -> Any:
+    """Train (or resume) the agent under the run lock the caller holds."""
     from uav_track import training
 
-    changed = training.config_differences(
-        training.read_run_config(spec.run_dir).to_dict(), build_config(spec).to_dict())
-    if changed:
-        raise RuntimeError(f"{Path(spec.run_dir) / 'config.json'} changed while the run "
-                           f"trained ({', '.join(changed)}): another process wrote the "
-                           "folder; run the grid again")
-
-
-def _fit(spec: RunSpec, resume: bool) -> Any:
-    """Train (or resume) the agent; training.train/resume hold the run's lock themselves."""
-    from uav_track import training
-
-    if resume:
-        return training.resume(spec.run_dir)  # an interrupted run goes on where it stopped
-    return training.train(build_config(spec))
+    if resume:  # an interrupted run goes on where it stopped
+        return training.resume(spec.run_dir, lock=lock)
+    return training.train(build_config(spec), lock=lock)
 
 
 def _trained_record(spec: RunSpec, result: Any) -> RunRecord:
@@ -136,7 +123,7 @@ class FolderInUse(RuntimeError):
 
 
 @contextlib.contextmanager
-def _locked(run_dir: Path) -> Iterator[None]:
+def _locked(run_dir: Path) -> Iterator[Any]:
     """Hold the run folder's :class:`~uav_track.training.RunLock` for the block
     (FolderInUse if another process holds it)."""
     from uav_track.training import RunLock
@@ -147,30 +134,21 @@ def _locked(run_dir: Path) -> Iterator[None]:
     except RuntimeError as e:
         raise FolderInUse(str(e)) from None
     try:
-        yield
+        yield lock
     finally:
         lock.release()
 
 
 def _run_one(spec: RunSpec) -> RunRecord:
-    """Train (or fly), evaluate and save: the folder is only written or cleared under its
-    lock."""
+    """Train (or fly), evaluate and save, all under the run folder's lock: nothing is
+    written or cleared, and no other writer can take the folder, between the decision to
+    resume and the saved record."""
     t0 = time.perf_counter()
-    run_dir = Path(spec.run_dir)
-    result = None
-    if spec.trained:
-        with _locked(run_dir):
-            atomic.remove_stale_temps_below(run_dir)  # a killed worker's half-written files
-            resume = _resumes(spec)
-        # Released for train/resume, which take it themselves: a writer that takes the folder
-        # in between makes them fail with "in use" before they touch it.
-        result = _fit(spec, resume)
-    with _locked(run_dir):
+    with _locked(Path(spec.run_dir)) as lock:
+        atomic.remove_stale_temps_below(spec.run_dir)  # a killed worker's half-written files
         if spec.trained:
-            _check_still_ours(spec)
-            record = _trained_record(spec, result)
+            record = _trained_record(spec, _fit(spec, _resumes(spec), lock))
         else:
-            atomic.remove_stale_temps_below(run_dir)
             record = _reference_record(spec)
         record.wall_time_s = time.perf_counter() - t0
         record.save()

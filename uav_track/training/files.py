@@ -294,6 +294,11 @@ class RunLock:
             remove_stale_temps(folder, own=True)
         return self
 
+    @property
+    def held(self) -> bool:
+        """Whether this object holds the lock now."""
+        return self._fd is not None
+
     def release(self) -> None:
         if self._fd is not None:
             os.close(self._fd)  # closing drops the flock

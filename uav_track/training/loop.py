@@ -214,20 +214,20 @@ def _final(info: dict[str, Any], key: str) -> np.ndarray:
     return value
 
 
-def train(config: TrainConfig, stop_after: int | None = None) -> TrainResult:
+def train(config: TrainConfig, stop_after: int | None = None, *,
+          lock: RunLock | None = None) -> TrainResult:
     """Run ``config`` from scratch in ``config.run_dir`` (its old metrics are replaced).
 
     ``stop_after`` stops after that many env steps as if the process had been killed (no
-    final checkpoint): for time-sliced jobs and the resume tests.
+    final checkpoint): for time-sliced jobs and the resume tests. ``lock``: the folder's
+    :class:`RunLock`, already held by the caller (a grid run that decided under it whether to
+    resume), so that no other writer can take the folder in between; by default train takes
+    and releases its own.
     """
     run_dir = Path(config.run_dir)
     env = make_env(config)  # bad env values fail here, before any file is touched
     check_replaceable(run_dir)  # before the lock file too: a user's folder stays untouched
-    try:
-        lock = RunLock(run_dir).acquire()
-    except OSError as e:
-        raise OSError(f"cannot write the run folder {run_dir}: {e.strerror or e}") from e
-    try:
+    with _holding(run_dir, lock):
         check_replaceable(run_dir)  # again under the lock: another writer may have been first
         try:
             # A stale checkpoint from an earlier run here must never be resumed against new CSVs.
@@ -239,8 +239,25 @@ def train(config: TrainConfig, stop_after: int | None = None) -> TrainResult:
         except OSError as e:
             raise OSError(f"cannot write the run folder {run_dir}: {e.strerror or e}") from e
         return _run(config, run_dir, env, checkpoint=None, stop_after=stop_after)
+
+
+@contextlib.contextmanager
+def _holding(run_dir: Path, lock: RunLock | None) -> Iterator[RunLock]:
+    """The run folder's lock for the block: ``lock`` as given (held by the caller, who
+    releases it), else one taken here and released after."""
+    if lock is not None:
+        if lock.path.parent.resolve() != run_dir.resolve() or not lock.held:
+            raise ValueError(f"the lock given for {run_dir} is not held on that folder")
+        yield lock
+        return
+    try:
+        own = RunLock(run_dir).acquire()
+    except OSError as e:
+        raise OSError(f"cannot write the run folder {run_dir}: {e.strerror or e}") from e
+    try:
+        yield own
     finally:
-        lock.release()
+        own.release()
 
 
 def read_run_config(run_dir: str | Path) -> TrainConfig:
@@ -275,17 +292,19 @@ def config_differences(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -
     return out
 
 
-def resume(run_dir: str | Path, stop_after: int | None = None) -> TrainResult:
+def resume(run_dir: str | Path, stop_after: int | None = None, *,
+           lock: RunLock | None = None) -> TrainResult:
     """Continue the run in ``run_dir`` from ``checkpoints/last.pt`` to its total_steps.
 
     A run killed before its first checkpoint starts again from scratch (same seed, same
     numbers). A config.json edited since the checkpoint is refused, naming the fields.
+    ``lock`` as for :func:`train`.
     """
     run_dir = Path(run_dir)
     config = read_run_config(run_dir)
     if not (run_dir / "checkpoints" / "last.pt").exists():
-        return train(config, stop_after=stop_after)
-    with RunLock(run_dir):
+        return train(config, stop_after=stop_after, lock=lock)
+    with _holding(run_dir, lock):
         checkpoint = load_checkpoint(run_dir)
         saved = checkpoint["config"]
         try:  # fields added since the checkpoint was written take their defaults, as here
