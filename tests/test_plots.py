@@ -65,8 +65,9 @@ def test_training_figures_overlay_runs(tmp_path):
         "fig08_time_per_step",
         "fig09_total_steps",
     ]
-    for fig in figs.values():
-        assert _lines(fig) == [3]
+    for name, fig in figs.items():
+        if name != "fig06_episode_reward":  # raw, average, marks: tests/test_readable_outputs
+            assert _lines(fig) == [3]
     paths = save_figures(figs, tmp_path / "figs", fmt="svg")
     assert all(p.suffix == ".svg" and p.stat().st_size > 1000 for p in paths)
 
@@ -155,9 +156,9 @@ def test_student_t_quantile_matches_the_printed_table():
 def test_training_band_is_mean_plus_minus_t_s_over_sqrt_n():
     seeds = [_metrics(s, 20 + 3 * s) for s in range(5)]  # unequal episode counts
     figs = training_figures({"DDPG": seeds, "QAC": [_metrics(9, 12)], "TD3": _metrics(7, 15)})
-    ax = figs["fig06_episode_reward"].axes[0]
+    ax = figs["fig08_time_per_step"].axes[0]  # Fig. 6 averages per seed first: its own test
     # independent of the module: the common 20 episodes, sample std, the table's t
-    y = np.stack([m["reward"][:20] for m in seeds])
+    y = np.stack([m["ms_per_step"][:20] for m in seeds])
     mean = y.mean(axis=0)
     half = T975[4] * y.std(axis=0, ddof=1) / np.sqrt(5)
     np.testing.assert_allclose(_line(ax, "DDPG (n=5)").get_ydata(), mean)
@@ -168,7 +169,7 @@ def test_training_band_is_mean_plus_minus_t_s_over_sqrt_n():
     np.testing.assert_allclose(v[1:21], np.stack([x, mean - half], axis=1))
     np.testing.assert_allclose(v[22:42], np.stack([x[::-1], (mean + half)[::-1]], axis=1))
     assert _line(ax, "QAC (n=1)") and _line(ax, "TD3")
-    assert _legend_texts(figs["fig06_episode_reward"]) == ["DDPG (n=5)", "QAC (n=1)", "TD3"]
+    assert _legend_texts(figs["fig08_time_per_step"]) == ["DDPG (n=5)", "QAC (n=1)", "TD3"]
     # the log axis keeps the band above zero
     steps_ax = figs["fig07_episode_steps"].axes[0]
     assert _bands(steps_ax)[0].get_paths()[0].vertices[:, 1].min() > 0

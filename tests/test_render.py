@@ -25,7 +25,10 @@ from uav_track.viewer import TrackingViewer
 
 @pytest.fixture(scope="module")
 def overview():
-    r = TrackingRenderer(320, 240, camera="overview", vehicle="marker", target_radius=0.35)
+    # no box: an edge behind the see-through target would tint it (the box's own tests are
+    # in tests/test_readable_outputs.py)
+    r = TrackingRenderer(320, 240, camera="overview", vehicle="marker", target_radius=0.35,
+                         box=False)
     yield r
     r.close()
 
@@ -109,7 +112,8 @@ def _swatch_centre(frame, box):
 
 def test_frames_carry_a_colour_key_in_the_renderers_colours(overview):
     entries = key_entries("marker")
-    assert [e[0] for e in entries] == ["target path", "target", "trail", "vehicle"]
+    assert [e[0] for e in entries] == ["target path", "target", "trail", "workspace box",
+                                       "vehicle"]
     assert [key_rgb(e[1]) for e in entries[:3]] == [(51, 128, 255), (229, 38, 26),
                                                     (255, 153, 26)]
     np.testing.assert_array_equal(entries[0][1], PATH_RGBA)
@@ -124,7 +128,7 @@ def test_frames_carry_a_colour_key_in_the_renderers_colours(overview):
     # the key box darkens the scene behind it and has white label text
     assert frame[by0:by1, bx0:bx1].max() == 255
     plain = TrackingRenderer(320, 240, camera="overview", vehicle="marker",
-                             target_radius=0.35, key=False)
+                             target_radius=0.35, key=False, box=False)
     try:
         bare = plain.render([5.0, 5.0, 1.0], [5.0, 5.0, 5.0], path=path, trail=path[:10])
     finally:
@@ -145,9 +149,8 @@ def test_quadrotor_key_uses_the_airframe_colour_and_small_frames_skip_it():
     frame = color_key(np.zeros((KEY_MIN_HEIGHT, 300, 3), np.uint8), key_entries("quadrotor",
                                                                              model))
     _, rows = color_key_layout(frame.shape, key_entries("quadrotor", model))
-    assert _swatch_centre(frame, rows[-1][0]) == key_rgb(rgba)
-    x0, y0, x1, y1 = rows[-1][0]
-    assert tuple(frame[y0 - 1, x0]) == (200, 200, 200)  # outlined: dark on dark still shows
+    assert _swatch_centre(frame, rows[-1][0]) == key_rgb(rgba)  # the body; its rotors:
+    # tests/test_readable_outputs.py
     with TrackingRenderer(160, 120, camera="overview", vehicle="marker") as small:
         f = small.render([5.0, 5.0, 1.0], [5.0, 5.0, 5.0])
     with TrackingRenderer(160, 120, camera="overview", vehicle="marker", key=False) as small:

@@ -1,16 +1,20 @@
 """The paper's figure set, from training CSVs and evaluation logs, over one seed or several.
 
-Training (one curve per label, e.g. per algorithm or plant): episode rewards (Fig. 6), steps
-per episode (Fig. 7), wall time per step (Fig. 8), total steps (Fig. 9). Tracking (one curve
-per label plus the target path): 3-D helix (Fig. 10), X/Y/Z tracks (Fig. 11-13), composite
-and per-axis error (Fig. 14), velocity and velocity error (Fig. 15); for the accelerating
-helix the 3-D path (Fig. 16), composite error (Fig. 17) and Z track (Fig. 18).
+Training (one curve per label, e.g. per algorithm or plant): reward per step (Fig. 6: each
+episode's reward over its steps, faint, under a moving average; unusual episodes marked, see
+:func:`unusual_episodes`), steps per episode (Fig. 7), wall time per step (Fig. 8), total
+steps (Fig. 9). Tracking (one curve per label plus the target path): 3-D helix (Fig. 10), X/Y/Z
+tracks (Fig. 11-13), composite and per-axis error (Fig. 14), velocity and velocity error (Fig.
+15); for the accelerating helix the 3-D path (Fig. 16), composite error (Fig. 17) and Z track
+(Fig. 18).
 
 Each figure function takes ``{label: run}`` or ``{label: [run, ...]}`` (one per seed): a list
 is drawn as its mean with a 95 % Student-t band (t_{0.975,n-1} s/sqrt(n)), "label (n=5)"; one
 run is its line alone. The target path is dashed, above every curve. A flight that ended early
 (shorter than the figure's longest, a recorded ``failure``, non-finite states) is drawn thin,
 "(ended early)", but never sets an axis range. Legends sit outside the axes, on the right.
+Each label has its own colour, dash pattern and marker (:func:`series_style`), so a curve that
+lies on another (PD and PID references often do) still shows in its gaps and by its markers.
 """
 
 from __future__ import annotations
@@ -35,6 +39,21 @@ EARLY_SUFFIX = "(ended early)"
 # it perfectly still shows in the gaps, as long as the dashes.
 REFERENCE_STYLE = {"color": "k", "linestyle": (0, (3.0, 3.0)), "linewidth": 1.1,
                    "label": "target path", "zorder": 10}
+# Series k: dash pattern k and marker k (cycled at different lengths, so combinations stay
+# distinct for 35 series); none is the target path's even 3-3 dash.
+LINESTYLES = ("-", (0, (7.0, 2.5)), (0, (6.0, 2.0, 1.5, 2.0)), (0, (1.5, 1.5)),
+              (0, (9.0, 2.0, 1.5, 2.0, 1.5, 2.0)))
+MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+# Markers every 12 % of the axes diagonal (display space: the same on any time grid); series
+# k starts k/n of a spacing later, so two series on one path put their markers between each
+# other's.
+MARK_SPACING = 0.12
+# Fig. 6: a failure that ends within this fraction of the run's longest episode, or any
+# one-step episode, is marked rather than averaged (see unusual_episodes).
+SHORT_FAILURE = 0.05
+UNUSUAL_MARKER = {"marker": "X", "markersize": 7.0, "markeredgecolor": "k",
+                  "markeredgewidth": 0.8, "linestyle": "none", "zorder": 6}
+MAX_SMOOTHING = 51  # episodes: the moving average's longest window
 
 
 def _pyplot():
@@ -163,6 +182,7 @@ class _Group:
     runs: list[Mapping[str, np.ndarray]]
     early: list[Mapping[str, np.ndarray]] = field(default_factory=list)
     many: bool = False  # given as a list: the legend counts the seeds
+    style: dict = field(default_factory=dict)  # dashes and markers (series_style)
 
     @property
     def run_label(self) -> str:
@@ -187,6 +207,19 @@ def _items(label: str, value: object, what: str) -> tuple[list[Mapping], bool]:
     for item in (x for x in items if not isinstance(x, Mapping)):
         raise ValueError(f"{what} {label!r} holds a {type(item).__name__}, not a {what}")
     return items, True
+
+
+def series_style(k: int, n: int) -> dict:
+    """Line2D keywords of series ``k`` of ``n``: its dash pattern and marker, markers spaced
+    along the line in display space and offset by k/n of a spacing from series 0's."""
+    return {"linestyle": LINESTYLES[k % len(LINESTYLES)], "marker": MARKERS[k % len(MARKERS)],
+            "markersize": 4.5, "markevery": (MARK_SPACING * k / max(n, 1), MARK_SPACING)}
+
+
+def _styled(groups: list[_Group]) -> list[_Group]:
+    for k, g in enumerate(groups):
+        g.style = series_style(k, len(groups))
+    return groups
 
 
 def _colors(n: int) -> list[str]:
@@ -223,7 +256,7 @@ def _flight_groups(logs: Mapping[str, object]) -> list[_Group]:
         for log in items:
             split[int(flight_ended_early(log, t_end))].append(log)
         groups.append(_Group(str(label), color, *split, many))
-    return groups
+    return _styled(groups)
 
 
 def _target(groups: Sequence[_Group]) -> Mapping[str, np.ndarray]:
@@ -282,7 +315,7 @@ def _draw(ax, groups: Sequence[_Group], get: Getter, rng: _Range | None = None, 
         if g.runs:
             x, stack = _align(*zip(*(get(r) for r in g.runs), strict=True))
             mean, half = mean_ci(stack)
-            ax.plot(x, mean, color=g.color, linewidth=linewidth, label=g.run_label)
+            ax.plot(x, mean, color=g.color, linewidth=linewidth, label=g.run_label, **g.style)
             if half is not None:
                 lo, hi = mean - half, mean + half
                 if log_y:  # a log axis cannot show a band below zero: stop at the lowest seed
@@ -296,6 +329,7 @@ def _draw(ax, groups: Sequence[_Group], get: Getter, rng: _Range | None = None, 
         for k, r in enumerate(g.early):
             x, y = get(r)
             ax.plot(x, y, color=g.color, linewidth=0.8 * linewidth, alpha=0.6,
+                    linestyle=g.style.get("linestyle", "-"),
                     label=g.early_label if k == 0 else "_nolegend_")
 
 
@@ -325,7 +359,7 @@ def _trajectory_3d(fig, groups: Sequence[_Group], ref: Mapping[str, np.ndarray],
         if g.runs:  # the mean path over seeds: a band has no meaning in 3-D
             _, stack = _align([r["t"] for r in g.runs], [r["p"] for r in g.runs])
             mean = stack.mean(axis=0)
-            ax.plot(*mean.T, color=g.color, linewidth=1.2, label=g.run_label)
+            ax.plot(*mean.T, color=g.color, linewidth=1.2, label=g.run_label, **g.style)
             for i, rng in enumerate(rngs):
                 rng.add(mean[:, i])
     for rng, set_lim in zip(rngs, (ax.set_xlim, ax.set_ylim, ax.set_zlim), strict=True):
@@ -337,6 +371,7 @@ def _trajectory_3d(fig, groups: Sequence[_Group], ref: Mapping[str, np.ndarray],
             p = np.array(r["p"], dtype=np.float64)
             p[~((p >= box[:, 0]) & (p <= box[:, 1])).all(axis=1)] = np.nan
             ax.plot(*p.T, color=g.color, linewidth=0.9, alpha=0.6,
+                    linestyle=g.style.get("linestyle", "-"),
                     label=g.early_label if k == 0 else "_nolegend_")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -363,28 +398,134 @@ def _error(log: Mapping[str, np.ndarray], i: int | None) -> np.ndarray:
     return np.linalg.norm(e, axis=1) if i is None else e[:, i]
 
 
+def unusual_episodes(m: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Which episodes of a training run Fig. 6 marks instead of averaging (a bool per row):
+    those one step long, and failures (``success`` 0) that ended within :data:`SHORT_FAILURE`
+    of the run's longest episode. Their reward per step is mostly the failure term of a
+    start the policy could not save, not the policy's tracking: averaged in, one of them
+    moves a curve of -3 by several units. A run without a ``success`` column marks the
+    one-step episodes only."""
+    steps = np.asarray(m["steps"], dtype=np.float64)
+    odd = steps <= 1
+    if "success" in m and steps.size:
+        failed = np.asarray(m["success"], dtype=np.float64) == 0
+        odd |= failed & (steps <= SHORT_FAILURE * float(np.nanmax(steps)))
+    return odd
+
+
+def smoothing_window(n: int) -> int:
+    """The moving average's window for ``n`` episodes: odd, about a tenth of them, at least
+    3 (1 below 3 episodes) and at most :data:`MAX_SMOOTHING`."""
+    if n < 3:
+        return 1
+    return min(max(3, 2 * (n // 20) + 1), MAX_SMOOTHING)
+
+
+def moving_average(y: np.ndarray, window: int, keep: np.ndarray | None = None) -> np.ndarray:
+    """Centred moving average of ``y`` over ``window`` (odd) points, shorter at the ends, of
+    the points ``keep`` selects (all by default); NaN where the window holds none of them."""
+    y = np.asarray(y, dtype=np.float64)
+    ok = np.isfinite(y) if keep is None else np.asarray(keep, bool) & np.isfinite(y)
+    half = window // 2
+    total = np.concatenate([[0.0], np.cumsum(np.where(ok, y, 0.0))])
+    count = np.concatenate([[0], np.cumsum(ok)])
+    idx = np.arange(len(y))
+    lo, hi = np.maximum(idx - half, 0), np.minimum(idx + half + 1, len(y))
+    n = count[hi] - count[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, (total[hi] - total[lo]) / np.maximum(n, 1), np.nan)
+
+
+def reward_per_step(m: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Each episode's reward divided by its steps: episodes of any length on one scale."""
+    steps = np.asarray(m["steps"], dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(steps > 0, np.asarray(m["reward"], dtype=np.float64) / steps, np.nan)
+
+
+def _reward_figure(plt, groups: Sequence[_Group]):
+    """Fig. 6: reward per step. Per label the raw curve faint, its moving average of the
+    usual episodes on top (over seeds: their mean with a 95 % band), the unusual episodes
+    marked. The y range comes from the usual episodes; an unusual one beyond it sits on the
+    edge with its value written beside it."""
+    fig, ax = plt.subplots(figsize=(7.6, 4.0), layout="constrained")
+    rng, marks = _Range(), []
+    for g in groups:
+        per_run = [(_episodes(m, "reward"), reward_per_step(m), unusual_episodes(m))
+                   for m in g.runs]
+        x, raw = _align([r[0] for r in per_run], [r[1] for r in per_run])
+        _, odd = _align([r[0] for r in per_run], [r[2].astype(float) for r in per_run])
+        odd = odd > 0.5
+        window = smoothing_window(len(x))
+        smooth = np.stack([moving_average(y, window, ~o) for y, o in zip(raw, odd, strict=True)])
+        mean, half = mean_ci(smooth)
+        raw_mean = raw.mean(axis=0)
+        ax.plot(x, raw_mean, color=g.color, linewidth=0.7, alpha=0.3, gid=f"raw:{g.label}",
+                label="_nolegend_")
+        ax.plot(x, mean, color=g.color, linewidth=1.6, linestyle=g.style["linestyle"],
+                gid=f"smooth:{g.label}",
+                label=f"{g.run_label}\n(moving average of {window} episodes)" if window > 1
+                else g.run_label)
+        if half is not None:
+            ax.fill_between(x, mean - half, mean + half, color=g.color, alpha=BAND_ALPHA,
+                            linewidth=0, zorder=1.5)
+            rng.add(mean - half, mean + half)
+        rng.add(mean, np.where(odd.any(axis=0), np.nan, raw_mean))
+        ep = np.concatenate([x[o] for o in odd])
+        val = np.concatenate([y[o] for y, o in zip(raw, odd, strict=True)])
+        order = np.argsort(ep, kind="stable")
+        marks.append((g, ep[order], val[order]))
+    rng.apply(ax.set_ylim)
+    lo, hi = ax.get_ylim()
+    for g, ep, val in marks:
+        shown = np.clip(val, lo, hi)
+        ax.plot(ep, shown, color=g.color, gid=f"unusual:{g.label}", label="_nolegend_",
+                **UNUSUAL_MARKER)
+        for e, v, y in list(zip(ep, val, shown, strict=True))[:12]:
+            if v != y:  # beyond the range: on the edge, with its value
+                ax.annotate(f"{v:.3g}", (e, y), xytext=(4, 4 if y == lo else -10),
+                            textcoords="offset points", fontsize="x-small")
+    ax.plot([], [], color="0.4", linewidth=0.7, alpha=0.5, label="each episode")
+    if any(len(ep) for _, ep, _ in marks):
+        ax.plot([], [], color="0.75", label="unusual episode (not averaged):\n1 step, or "
+                f"failed within {100 * SHORT_FAILURE:g} %\nof the longest", **UNUSUAL_MARKER)
+    _style(ax, "Training reward per step", "reward per step\n(episode reward / steps)",
+           "episode")
+    _legend(fig)
+    return fig
+
+
 def training_figures(runs: Mapping[str, object]) -> dict[str, object]:
     """Fig. 6-9, one curve per label. ``runs`` maps a label to a :func:`read_metrics_csv`
     result, or to a list of them (one per seed): then the mean over seeds is drawn with its
-    95 % Student-t band, over the episodes every seed reached, and the legend says n."""
+    95 % Student-t band, over the episodes every seed reached, and the legend says n.
+
+    Fig. 6 is the reward per step (:func:`reward_per_step`; an episode's reward grows with
+    its length, so raw episode rewards mostly show how long episodes were), each episode
+    faint behind a centred moving average whose window the legend states, the episodes of
+    :func:`unusual_episodes` marked and left out of the average."""
     plt = _pyplot()
     if not runs:
         raise ValueError("no training runs to plot")
     given = {label: _items(label, value, "training run") for label, value in runs.items()}
-    groups = [_Group(str(label), color, items, [], many) for (label, (items, many)), color
-              in zip(given.items(), _colors(len(given)), strict=True)]
+    groups = _styled([_Group(str(label), color, items, [], many) for (label, (items, many)),
+                      color in zip(given.items(), _colors(len(given)), strict=True)])
     specs = {
-        "fig06_episode_reward": ("reward", "episode reward", "Training episode rewards"),
-        "fig07_episode_steps": ("steps", "steps per episode", "Training steps per episode"),
-        "fig08_time_per_step": ("ms_per_step", "time per step (ms)", "Time cost per step"),
-        "fig09_total_steps": ("total_steps", "total steps", "Total iterations"),
+        "fig06_episode_reward": (("reward", "steps"), None, None),
+        "fig07_episode_steps": (("steps",), "steps per episode", "Training steps per episode"),
+        "fig08_time_per_step": (("ms_per_step",), "time per step (ms)", "Time cost per step"),
+        "fig09_total_steps": (("total_steps",), "total steps", "Total iterations"),
     }
     figs = {}
-    for name, (column, ylabel, title) in specs.items():
-        for g in (g for g in groups if any(column not in m for m in g.runs)):
-            raise ValueError(f"run {g.label!r} has no column {column!r}")
+    for name, (columns, ylabel, title) in specs.items():
+        for g in groups:
+            for column in (c for c in columns if any(c not in m for m in g.runs)):
+                raise ValueError(f"run {g.label!r} has no column {column!r}")
+        if ylabel is None:
+            figs[name] = _reward_figure(plt, groups)
+            continue
+        column = columns[0]
         fig, ax = plt.subplots(figsize=(7.6, 4.0), layout="constrained")
-
         _draw(ax, groups, lambda m, c=column: (_episodes(m, c), m[c]), log_y=column == "steps")
         _style(ax, title, ylabel, "episode")
         if column == "steps":

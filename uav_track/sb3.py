@@ -30,6 +30,19 @@ interface cannot express. All envs share one batched env, so :meth:`SB3VecEnv.ge
 returns its attribute once per env, and ``set_attr`` / ``env_method`` act on every env at once
 (a subset of envs is refused).
 
+Small networks train fastest on one torch thread: call :func:`small_net_threads` once before
+``learn()``. A batch-256 update of a 64-wide MLP is too small to split across threads, and on a
+machine with few cores and other work the threads only wait for each other (OpenMP spins at
+every layer's barrier while a descheduled thread holds it up). SB3's TD3 ``"MlpPolicy"`` is
+not small by default: actor and both critics are [400, 300], about 0.8 GFLOP per update at
+batch 256, so 5,000 steps cost minutes on a CPU core whatever the thread count;
+``policy_kwargs={"net_arch": [64, 64]}`` makes it one::
+
+    from uav_track.sb3 import small_net_threads
+
+    small_net_threads()  # torch on one thread for this process
+    model = TD3("MlpPolicy", env, policy_kwargs={"net_arch": [64, 64]}).learn(5_000)
+
 Stable-Baselines3 is an optional dependency: ``pip install 'uav-track[sb3]'``.
 """
 
@@ -48,7 +61,21 @@ except ImportError as e:  # pragma: no cover - exercised by tests/test_sb3.py wi
     raise ImportError("uav_track.sb3 needs Stable-Baselines3: "
                       "pip install 'uav-track[sb3]'") from e
 
-__all__ = ["SB3VecEnv"]
+__all__ = ["SB3VecEnv", "small_net_threads"]
+
+
+def small_net_threads(threads: int = 1) -> int:
+    """Run torch's CPU ops on ``threads`` threads (default one) in this process, the fastest
+    setting for small networks (see the module docstring); returns the previous count, so
+    ``small_net_threads(previous)`` undoes it. The same as ``OMP_NUM_THREADS=1`` set before
+    Python starts, but callable from a script or notebook that already imported torch."""
+    import torch
+
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"threads must be an integer >= 1, got {threads!r}")
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    return previous
 
 
 class SB3VecEnv(VecEnv):

@@ -10,7 +10,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uav_track.render import _VEHICLE_GROUP, KeyEntry, decorate_scene, key_entries, scene_model
+from uav_track.render import (
+    _VEHICLE_GROUP,
+    KeyEntry,
+    decorate_scene,
+    frame_box,
+    key_entries,
+    scene_model,
+)
+
+# The viewer draws the key as text: how each entry looks in its scene.
+_KEY_WORDS = {"target path": "blue line", "target": "red sphere", "trail": "orange line",
+              "workspace box": "grey lines"}
 
 
 def has_display() -> bool:
@@ -28,9 +39,12 @@ def check_display() -> None:
 
 
 def _key_text(entries: Sequence[KeyEntry]) -> str:
-    names = {"line": "blue line", "disc": "red sphere", "thick": "orange line"}
-    return "\n".join(f"{names.get(shape, 'body')}: {label}" for label, _, shape in entries
-                     if shape in names)
+    """The key's lines; the vehicle is named only as the point mass's white sphere (the
+    quadrotor is the model itself)."""
+    words = [(_KEY_WORDS.get(label), label) for label, _, _ in entries]
+    words += [("white sphere", label) for label, _, shape in entries
+              if label == "vehicle" and shape == "disc"]
+    return "\n".join(f"{w}: {label}" for w, label in words if w)
 
 
 class TrackingViewer:
@@ -66,9 +80,9 @@ class TrackingViewer:
         with h.lock():
             if vehicle == "marker":
                 h.opt.geomgroup[_VEHICLE_GROUP] = 0
-            h.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-            h.cam.lookat[:] = (5.0, 5.0, 3.0)
-            h.cam.distance, h.cam.azimuth, h.cam.elevation = 16.0, -60.0, -25.0
+            # the offscreen overview's view of the box, for a 4:3 window (wider ones still
+            # hold it all)
+            frame_box(h.cam, 4.0 / 3.0, float(model.vis.global_.fovy))
         self._key = _key_text(key_entries(vehicle, model))
 
     def is_running(self) -> bool:

@@ -5,8 +5,10 @@ command's arguments and action live in its own module, its one-line help and des
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
+from typing import NoReturn
 
 from uav_track.cli import demo, fly, plot, train
 from uav_track.cli.common import CliError, format_metrics
@@ -59,8 +61,51 @@ COMMANDS = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+class Parser(argparse.ArgumentParser):
+    """argparse with the README's usage errors: one line on stderr, ``uav-track COMMAND:
+    error: ...``, exit status 2, naming the close choice or option of a typo ("did you mean
+    cddpg?"). The usage block is left to ``--help``: ten lines of it buried the one that
+    says what was wrong. Subcommand parsers inherit the class; :attr:`commands` maps each
+    command to its parser (set by :func:`build_parser`)."""
+
+    commands: dict[str, argparse.ArgumentParser] = {}
+
+    def error(self, message: str) -> NoReturn:
+        hint = "" if "choose from" in message or "did you mean" in message else (
+            f" (`{self.prog} --help` lists the arguments)")
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}{hint}\n")
+
+    def _check_value(self, action: argparse.Action, value: object) -> None:
+        try:
+            super()._check_value(action, value)
+        except argparse.ArgumentError as e:
+            close = _close_match(value, action.choices or ())
+            if close is None:
+                raise
+            raise argparse.ArgumentError(action, f"{e.message}; did you mean {close}?") from None
+
+    def unrecognized(self, extra: Sequence[str]) -> None:
+        """The error for arguments no option took, with the option a typo was meant as."""
+        options = [s for a in self._actions for s in a.option_strings]
+        close = [(arg, _close_match(arg.partition("=")[0], options)) for arg in extra
+                 if arg.startswith("-")]
+        hints = [(arg.partition("=")[0], c) for arg, c in close if c is not None]
+        if len(hints) == 1:
+            hint = f"; did you mean {hints[0][1]}?"
+        else:
+            hint = "; did you mean " + ", ".join(f"{c} for {a}" for a, c in hints) + "?"
+        self.error(f"unrecognized arguments: {' '.join(extra)}" + (hint if hints else ""))
+
+
+def _close_match(value: object, choices: Iterable[object]) -> str | None:
+    """The choice closest to a mistyped ``value`` (difflib, cutoff 0.6), or None."""
+    names = [str(c) for c in choices]
+    close = difflib.get_close_matches(str(value), names, n=1)
+    return close[0] if close else None
+
+
+def build_parser() -> Parser:
+    parser = Parser(
         prog="uav-track",
         description="Learn and evaluate UAV trajectory-tracking controllers "
         "(QAC, DDPG, CQAC, CDDPG) on a point mass or a MuJoCo quadrotor.",
@@ -73,12 +118,17 @@ def build_parser() -> argparse.ArgumentParser:
     from uav_track import experiments  # light: torch and ray load only when a run starts
 
     experiments.add_cli_commands(sub)
+    parser.commands = sub.choices
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)  # a usage error exits 2 with argparse's message
+    # A usage error exits 2 with one line (Parser.error). Arguments no option took are
+    # reported by the command they were given to, not by the top-level parser.
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        parser.commands.get(args.command, parser).unrecognized(extra)
     try:
         return args.func(args)
     except (CliError, ValueError, OSError, RuntimeError, MemoryError) as e:
