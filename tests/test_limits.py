@@ -83,6 +83,14 @@ def test_a_flight_beyond_the_step_ceiling_is_refused_before_flying(capsys, tmp_p
         evaluate(ReferenceController(), dt=60 / 1_200_001)
 
 
+def test_a_video_beyond_the_step_ceiling_is_refused_before_rendering(capsys, tmp_path):
+    out = tmp_path / "v.mp4"
+    err = one_line_error(capsys, ["video", "reference", "--dt", "1e-7", "--out", str(out)])
+    assert err == ("uav-track video: error: a 60 s flight at dt=1e-07 s is 600_000_000 steps, "
+                   "more than the 1_200_000 a flight may take; choose dt >= 5e-05 s")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_the_settle_time_must_leave_samples_in_the_flight():
     # dt = 7 s: 8 steps, the last sample at 56 s of the 60 s helix; 57 s leaves none
     with pytest.raises(ValueError, match=r"^settle_time must be in \[0, 56\) s for this 56 s "

@@ -32,7 +32,7 @@ def record_video(
     import imageio.v2 as imageio
 
     from uav_track.envs import TrackingEnv
-    from uav_track.evaluation import as_policy
+    from uav_track.evaluation import as_policy, check_flight
     from uav_track.gl import check_render_backend
     from uav_track.progress import progress_bar
 
@@ -54,6 +54,9 @@ def record_video(
     env.render_label = label
     act = as_policy(policy)
     obs, _ = env.reset(seed=seed)
+    # The step ceiling of every flight, before a frame is drawn (a video records no errors,
+    # so no settle window to check).
+    check_flight(env.max_steps, env.dt, env.target.duration, 0.0)
     if callable(getattr(policy, "reset", None)):  # a stateful controller (PID) starts afresh
         policy.reset()
     n_frames = int(np.floor(env.max_steps * env.dt * fps + 1e-9)) + 1
