@@ -92,11 +92,12 @@ def _update(h, key: str, value: object) -> None:
 
 
 def build() -> dict[str, str]:
-    """The library versions seeded bits depend on (BLAS kernels ship inside numpy and torch,
-    the physics inside mujoco): hashes hold only where all three match."""
+    """What seeded bits depend on: torch's version and the CPU kernels it picks (another
+    instruction set reduces in another order), numpy's and mujoco's versions."""
     import mujoco
 
-    return {"torch": torch.__version__, "numpy": np.__version__, "mujoco": mujoco.__version__}
+    return {"torch": torch.__version__, "cpu": torch.backends.cpu.get_cpu_capability(),
+            "numpy": np.__version__, "mujoco": mujoco.__version__}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -26,6 +26,22 @@ def strict_checker():
     return strict_check_env
 
 
+# Digests and hashes pinned in tests hold for one build: torch's CPU kernels reduce in
+# another order on another instruction set (AVX2 vs AVX-512), and numpy and mujoco versions
+# move bits too. On any other build a pinned test checks that two runs agree instead.
+GOLDEN_BUILD = "torch 2.13.0+cpu AVX2, numpy 2.4.6, mujoco 4.1.0"
+
+
+def golden_build() -> str:
+    """This machine's build, spelled as :data:`GOLDEN_BUILD`."""
+    import mujoco
+    import numpy
+    import torch
+
+    return (f"torch {torch.__version__} {torch.backends.cpu.get_cpu_capability()}, "
+            f"numpy {numpy.__version__}, mujoco {mujoco.__version__}")
+
+
 # Networks small enough that a few hundred training steps take a second.
 TINY_AGENT = {"actor_hidden": (16, 16, 16), "critic_state_hidden": (16, 16),
               "critic_joint_hidden": 16, "cnet_hidden": (16, 16, 16), "batch_size": 16,

@@ -13,7 +13,7 @@ import io
 import numpy as np
 import pytest
 import torch
-from conftest import SMALL_AGENT, TINY_AGENT
+from conftest import GOLDEN_BUILD, SMALL_AGENT, TINY_AGENT, golden_build
 from conftest import agent_with_data as shared_agent_with_data
 
 from uav_track.agents import agent_from_state_dict, default_agent_config, make_agent
@@ -76,10 +76,11 @@ def expected_lr(base: float, steps: int, decay: int, end: float) -> float:
 
 
 # ------------------------------------------------------------------------------ off
-# Stored by this file's digest() on the code before the schedule existed (torch 2.13.0+cpu).
-BEFORE = {("qac", False): "d33ae90bc99d9641", ("ddpg", False): "de70460819585868",
-          ("cqac", False): "e023ee55b098c493", ("cddpg", False): "82ec5da3a3ebba7c",
-          ("cddpg", True): "364da9ad7412516b"}
+# Stored by this file's digest() on the code before the schedule existed, then re-stored on
+# GOLDEN_BUILD from the code of the last version that matched them on the old build.
+BEFORE = {("qac", False): "6d0e1c3c2e37496a", ("ddpg", False): "dd1eba83aceae1b8",
+          ("cqac", False): "ecd0dd562bd9c531", ("cddpg", False): "54a1486312d1f07d",
+          ("cddpg", True): "f35cb4d2868210b8"}
 
 
 @pytest.mark.parametrize("off", [{}, {"lr_decay_steps": 500, "lr_end_factor": 1.0},
@@ -88,11 +89,14 @@ BEFORE = {("qac", False): "d33ae90bc99d9641", ("ddpg", False): "de70460819585868
 @pytest.mark.parametrize("backend", ["fast", "autograd"])
 @pytest.mark.parametrize(("algo", "twin"), CASES)
 def test_off_gives_the_bits_stored_before_the_schedule(algo, twin, backend, off):
-    if torch.__version__ != "2.13.0+cpu":
-        pytest.skip(f"digests stored with torch 2.13.0+cpu, this is {torch.__version__}")
     twin_kw = {"twin_critics": True} if twin else {}
     agent = agent_with_data(algo, backend, **twin_kw, **off)
     run_updates(agent)
+    if golden_build() != GOLDEN_BUILD:  # bits of another build: one seed, one result
+        again = agent_with_data(algo, backend, **twin_kw, **off)
+        run_updates(again)
+        assert digest(agent) == digest(again)
+        return
     assert digest(agent) == BEFORE[(algo, twin)]
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import uav_track.cli as cli
-from uav_track import plots
+from uav_track import plots, reward_figure
 
 # ------------------------------------------------------------------ usage errors
 
@@ -186,14 +186,15 @@ def test_reward_figure_is_reward_per_step_with_the_unusual_episodes_marked(tmp_p
     # exactly the unusual episodes: 1 step (11, 51) and the 3-step failure (26)
     odd = _gid(ax, "unusual:CDDPG")
     np.testing.assert_array_equal(odd.get_xdata(), [11, 26, 51])
-    assert odd.get_marker() == plots.UNUSUAL_MARKER["marker"] and odd.get_linestyle() == "None"
+    assert odd.get_marker() == reward_figure.UNUSUAL_MARKER["marker"]
+    assert odd.get_linestyle() == "None"
     lo, hi = ax.get_ylim()
     np.testing.assert_allclose(odd.get_ydata(), np.clip(per_step[[10, 25, 50]], lo, hi))
     assert lo > -10  # -60 and -15 per step do not set the range: on its edge, value written
     notes = [t.get_text() for t in ax.texts]
     assert "-60" in notes and "-15" in notes
     # the smoothed curve: a centred moving average of the usual episodes only
-    window = plots.smoothing_window(len(rows))
+    window = reward_figure.smoothing_window(len(rows))
     keep = np.ones(len(rows), bool)
     keep[[10, 25, 50]] = False
     want = [per_step[max(0, i - window // 2):i + window // 2 + 1][
@@ -217,23 +218,23 @@ def test_reward_figure_over_seeds_and_without_a_success_column(close_figures):
                       "ms_per_step": np.full(40, 0.5),
                       "total_steps": np.cumsum([r[1] for r in rows]).astype(float)})
     ax = plots.training_figures({"DDPG": seeds})["fig06_episode_reward"].axes[0]
-    window = plots.smoothing_window(40)
-    per_seed = [plots.moving_average(m["reward"] / m["steps"], window,
-                                     ~plots.unusual_episodes(m)) for m in seeds]
+    window = reward_figure.smoothing_window(40)
+    per_seed = [reward_figure.moving_average(m["reward"] / m["steps"], window,
+                                     ~reward_figure.unusual_episodes(m)) for m in seeds]
     np.testing.assert_allclose(_gid(ax, "smooth:DDPG").get_ydata(), np.mean(per_seed, axis=0))
     assert len(ax.collections) == 1  # the 95 % band of the averages
     assert len(_gid(ax, "unusual:DDPG").get_xdata()) == 3 * 3  # every seed's, at its value
     # no success column: only the one-step episodes are unusual
     m = {k: v for k, v in seeds[0].items() if k != "success"}
-    np.testing.assert_array_equal(np.flatnonzero(plots.unusual_episodes(m)), [6, 33])
+    np.testing.assert_array_equal(np.flatnonzero(reward_figure.unusual_episodes(m)), [6, 33])
 
 
 def test_moving_average_and_window():
     y = np.array([1.0, 2.0, 30.0, 4.0, 5.0])
     keep = np.array([True, True, False, True, True])
-    np.testing.assert_allclose(plots.moving_average(y, 3, keep), [1.5, 1.5, 3.0, 4.5, 4.5])
-    assert np.isnan(plots.moving_average(y, 1, keep)[2])
-    assert [plots.smoothing_window(n) for n in (2, 3, 40, 193, 5000)] == [1, 3, 5, 19, 51]
+    np.testing.assert_allclose(reward_figure.moving_average(y, 3, keep), [1.5, 1.5, 3.0, 4.5, 4.5])
+    assert np.isnan(reward_figure.moving_average(y, 1, keep)[2])
+    assert [reward_figure.smoothing_window(n) for n in (2, 3, 40, 193, 5000)] == [1, 3, 5, 19, 51]
 
 
 # ------------------------------------------------------------------ frames

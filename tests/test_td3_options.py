@@ -13,7 +13,7 @@ import io
 import numpy as np
 import pytest
 import torch
-from conftest import TINY_AGENT
+from conftest import GOLDEN_BUILD, TINY_AGENT, golden_build
 from conftest import agent_with_data as shared_agent_with_data
 
 from uav_track.agents import AgentConfig, agent_from_state_dict, default_agent_config, make_agent
@@ -80,19 +80,23 @@ def flat(module) -> torch.Tensor:
 
 
 # ------------------------------------------------------------------------------ off
-# Stored by this file's digest() on the code before the options existed (torch 2.13.0+cpu).
-BEFORE = {"qac": "037182bbd2400f29", "ddpg": "906a7d21e4945d53", "cqac": "c5ec2fadb3bafe6c",
-          "cddpg": "a338dbafeb635e72"}
+# Stored by this file's digest() on the code before the options existed, then re-stored on
+# GOLDEN_BUILD from the code of the last version that matched them on the old build.
+BEFORE = {"qac": "7a6cfbce23793ac7", "ddpg": "b706a1e0245092c3", "cqac": "1889e0f036494cfb",
+          "cddpg": "a8ef979e53abf5b5"}
 
 
 @pytest.mark.parametrize("backend", ["fast", "autograd"])
 @pytest.mark.parametrize("algo", list(BEFORE))
 def test_defaults_give_the_bits_stored_before_the_options(algo, backend):
-    if torch.__version__ != "2.13.0+cpu":
-        pytest.skip(f"digests stored with torch 2.13.0+cpu, this is {torch.__version__}")
     agent = agent_with_data(algo, backend)
     assert agent.critic2 is None and agent.config.policy_delay == 1
     run_updates(agent, 12)
+    if golden_build() != GOLDEN_BUILD:  # bits of another build: one seed, one result
+        again = agent_with_data(algo, backend)
+        run_updates(again, 12)
+        assert digest(agent) == digest(again)
+        return
     assert digest(agent) == BEFORE[algo]
 
 

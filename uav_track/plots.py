@@ -19,26 +19,32 @@ lies on another (PD and PID references often do) still shows in its gaps and by 
 
 from __future__ import annotations
 
-import csv
-import json
-import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from uav_track.atomic import atomic_path
+from uav_track.figure_parts import (  # noqa: F401  (mean_ci, student_t_quantile: public)
+    BAND_ALPHA,
+    CI_LEVEL,
+    EARLY_SUFFIX,
+    REFERENCE_STYLE,
+    _align,
+    _episodes,
+    _Group,
+    _interp,
+    _legend,
+    _Range,
+    _style,
+    _t_central,
+    mean_ci,
+    student_t_quantile,
+)
+from uav_track.logs import read_log, read_metrics_csv  # noqa: F401  (the figures' inputs)
 
 AXES = "xyz"
 FORMATS = ("png", "svg", "pdf")
-CI_LEVEL = 0.95
-BAND_ALPHA = 0.2
-EARLY_SUFFIX = "(ended early)"
-# zorder 10: above every curve (lines are at 2, bands at 1.5); dashed so a curve that tracks
-# it perfectly still shows in the gaps, as long as the dashes.
-REFERENCE_STYLE = {"color": "k", "linestyle": (0, (3.0, 3.0)), "linewidth": 1.1,
-                   "label": "target path", "zorder": 10}
 # Series k: dash pattern k and marker k (cycled at different lengths, so combinations stay
 # distinct for 35 series); none is the target path's even 3-3 dash.
 LINESTYLES = ("-", (0, (7.0, 2.5)), (0, (6.0, 2.0, 1.5, 2.0)), (0, (1.5, 1.5)),
@@ -48,12 +54,6 @@ MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 # k starts k/n of a spacing later, so two series on one path put their markers between each
 # other's.
 MARK_SPACING = 0.12
-# Fig. 6: a failure that ends within this fraction of the run's longest episode, or any
-# one-step episode, is marked rather than averaged (see unusual_episodes).
-SHORT_FAILURE = 0.05
-UNUSUAL_MARKER = {"marker": "X", "markersize": 7.0, "markeredgecolor": "k",
-                  "markeredgewidth": 0.8, "linestyle": "none", "zorder": 6}
-MAX_SMOOTHING = 51  # episodes: the moving average's longest window
 
 
 def _pyplot():
@@ -63,135 +63,6 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def read_metrics_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """A training ``metrics.csv`` as columns of floats."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "metrics.csv"
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    # A run killed mid-write can leave a torn last row: drop it rather than draw garbage.
-    while rows and (None in rows[-1].values() or None in rows[-1]):
-        rows.pop()
-    if not rows:
-        raise ValueError(f"{path} has no episodes (no complete rows)")
-    out = {}
-    for key in rows[0]:
-        try:
-            out[key] = np.array([float(r[key]) for r in rows])
-        except (TypeError, ValueError):
-            continue  # a text column
-    return out
-
-
-def read_log(path: str | Path) -> dict[str, np.ndarray]:
-    """An evaluation log (``log.npz``, or a folder holding one).
-
-    When the ``metrics.json`` that :meth:`EvalResult.save` writes beside it is there, its
-    ``failure`` (the cause, "" for a completed flight) is added as ``log["failure"]`` so the
-    figures can tell a crashed flight from a completed one.
-    """
-    path = Path(path)
-    if path.is_dir():
-        path = path / "log.npz"
-    try:
-        with np.load(path) as data:
-            log = {k: data[k] for k in data.files}
-    except OSError:
-        raise
-    except Exception as e:  # a torn .npz raises zip, EOF or value errors
-        raise ValueError(f"{path} is not a readable flight log (truncated?): "
-                         f"{type(e).__name__}") from None
-    missing = {"t", "p", "v", "target_p", "target_v"} - set(log)
-    if missing:
-        raise ValueError(f"{path} is not an evaluation log: it lacks {sorted(missing)}")
-    if "failure" not in log and path.name.endswith("log.npz"):
-        failure = _recorded_failure(path.with_name(path.name[: -len("log.npz")] +
-                                                   "metrics.json"))
-        if failure is not None:
-            log["failure"] = np.array(failure)
-    return log
-
-
-def _recorded_failure(path: Path) -> str | None:
-    """The failure cause in a metrics.json ("" for none), or None when it says nothing."""
-    try:
-        failure = json.loads(path.read_text())["metrics"]["failure"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return None  # absent, unreadable or silent: the log's length still tells
-    return "" if failure is None else str(failure)
-
-
-def student_t_quantile(q: float, df: int) -> float:
-    """The ``q`` quantile (0.5 < q < 1) of Student's t with an integer ``df`` >= 1.
-
-    Exact to rounding: bisection on the closed-form central probability of the t law for
-    integer degrees of freedom (Abramowitz & Stegun 26.7.3-4), so no SciPy is needed.
-    """
-    if isinstance(df, bool) or not isinstance(df, (int, np.integer)) or df < 1:
-        raise ValueError(f"df must be an integer >= 1, got {df!r}")
-    if not 0.5 < q < 1.0:
-        raise ValueError(f"q must be in (0.5, 1), got {q!r}")
-    lo, hi = 0.0, 0.5 * math.pi  # theta = atan(t / sqrt(df)); A(theta) grows monotonically
-    for _ in range(64):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _t_central(mid, int(df)) < 2.0 * q - 1.0 else (lo, mid)
-    return math.sqrt(df) * math.tan(0.5 * (lo + hi))
-
-
-def _t_central(theta: float, df: int) -> float:
-    """A(t | df) = P(|T| < t) at theta = atan(t / sqrt(df)) (A&S 26.7.3 odd, 26.7.4 even)."""
-    s, c2 = math.sin(theta), math.cos(theta) ** 2
-    if df % 2:
-        if df == 1:
-            return 2.0 * theta / math.pi
-        term = total = math.cos(theta)
-        for k in range(3, df - 1, 2):  # coefficients 2/3, 2*4/(3*5), ... up to cos^(df-2)
-            term *= (k - 1) / k * c2
-            total += term
-        return 2.0 / math.pi * (theta + s * total)
-    term = total = 1.0
-    for k in range(2, df - 1, 2):  # coefficients 1/2, 1*3/(2*4), ... up to cos^(df-2)
-        term *= (k - 1) / k * c2
-        total += term
-    return s * total
-
-
-def mean_ci(samples: np.ndarray, level: float = CI_LEVEL) -> tuple[np.ndarray, np.ndarray | None]:
-    """Mean over axis 0 (the seeds) and the half-width of its Student-t interval,
-    ``t_{(1+level)/2, n-1} * s / sqrt(n)`` with ``s`` the sample standard deviation
-    (ddof=1); the half-width is None for a single seed (no interval to draw)."""
-    a = np.asarray(samples, dtype=np.float64)
-    n, mean = a.shape[0], a.mean(axis=0)
-    if n < 2:
-        return mean, None
-    return mean, (student_t_quantile(0.5 * (1.0 + level), n - 1) * a.std(axis=0, ddof=1)
-                  / math.sqrt(n))
-
-
-# ------------------------------------------------------------------ what a figure draws
-@dataclass
-class _Group:
-    """One legend label: its seeds that set the axis ranges and those whose flight ended
-    early (drawn thin, never setting a range)."""
-
-    label: str
-    color: str
-    runs: list[Mapping[str, np.ndarray]]
-    early: list[Mapping[str, np.ndarray]] = field(default_factory=list)
-    many: bool = False  # given as a list: the legend counts the seeds
-    style: dict = field(default_factory=dict)  # dashes and markers (series_style)
-
-    @property
-    def run_label(self) -> str:
-        return f"{self.label} (n={len(self.runs)})" if self.many else self.label
-
-    @property
-    def early_label(self) -> str:
-        many = f"{self.label} (ended early, n={len(self.early)})"
-        return many if self.many else f"{self.label} {EARLY_SUFFIX}"
 
 
 def _items(label: str, value: object, what: str) -> tuple[list[Mapping], bool]:
@@ -265,45 +136,6 @@ def _target(groups: Sequence[_Group]) -> Mapping[str, np.ndarray]:
     return max(logs, key=lambda log: float(np.asarray(log["t"])[-1]))
 
 
-class _Range:
-    """The extent of what may set an axis range (completed flights, the target path)."""
-
-    def __init__(self) -> None:
-        self.lo, self.hi = math.inf, -math.inf
-
-    def add(self, *arrays: np.ndarray) -> None:
-        for a in arrays:
-            a = np.asarray(a, dtype=np.float64)[np.isfinite(a)]
-            if a.size:
-                self.lo, self.hi = min(self.lo, float(a.min())), max(self.hi, float(a.max()))
-
-    def apply(self, set_lim: Callable[[float, float], object]) -> None:
-        if self.lo > self.hi:
-            return  # nothing completed: leave matplotlib's autoscale
-        pad = 0.05 * (self.hi - self.lo) or 0.05 * max(abs(self.hi), 1.0)
-        set_lim(self.lo - pad, self.hi + pad)
-
-
-def _interp(x_new: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    y = np.asarray(y, dtype=np.float64)
-    return (np.interp(x_new, x, y) if y.ndim == 1 else
-            np.stack([np.interp(x_new, x, col) for col in y.T], axis=-1))
-
-
-def _align(xs: Sequence[np.ndarray], ys: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Seeds on one grid, shape (n, T, ...): the common prefix when the grids agree there
-    (same dt, or episodes 1, 2, ...), else interpolated on the first seed's grid where all
-    seeds overlap."""
-    n = min(len(x) for x in xs)
-    base = np.asarray(xs[0][:n], dtype=np.float64)
-    if all(np.allclose(np.asarray(x[:n], dtype=np.float64), base) for x in xs):
-        return base, np.stack([np.asarray(y[:n], dtype=np.float64) for y in ys])
-    end = min(float(x[-1]) for x in xs)
-    base = np.asarray(xs[0], dtype=np.float64)
-    base = base[base <= end + 1e-9]
-    return base, np.stack([_interp(base, x, y) for x, y in zip(xs, ys, strict=True)])
-
-
 Getter = Callable[[Mapping[str, np.ndarray]], tuple[np.ndarray, np.ndarray]]
 
 
@@ -340,17 +172,6 @@ def _draw_target(ax, *coords: np.ndarray, rngs: Sequence[_Range] = ()) -> None:
         rng.add(c)
 
 
-def _legend(fig) -> None:
-    """One legend for the figure, outside the axes (right of them), target path first."""
-    entries: dict[str, object] = {}
-    for ax in fig.axes:
-        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            entries.setdefault(lab, h)
-    labels = sorted(entries, key=lambda lab: lab != REFERENCE_STYLE["label"])  # stable sort
-    fig.legend([entries[lab] for lab in labels], labels, loc="outside right upper",
-               fontsize="small")
-
-
 def _trajectory_3d(fig, groups: Sequence[_Group], ref: Mapping[str, np.ndarray], title: str):
     ax = fig.add_subplot(projection="3d")
     rngs = [_Range(), _Range(), _Range()]
@@ -381,118 +202,9 @@ def _trajectory_3d(fig, groups: Sequence[_Group], ref: Mapping[str, np.ndarray],
     return ax
 
 
-def _style(ax, title: str, ylabel: str, xlabel: str | None = "time (s)") -> None:
-    if xlabel:
-        ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-
-
-def _episodes(m: Mapping[str, np.ndarray], column: str) -> np.ndarray:
-    return m["episode"] if "episode" in m else np.arange(len(m[column])) + 1
-
-
 def _error(log: Mapping[str, np.ndarray], i: int | None) -> np.ndarray:
     e = np.asarray(log["target_p"]) - np.asarray(log["p"])
     return np.linalg.norm(e, axis=1) if i is None else e[:, i]
-
-
-def unusual_episodes(m: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Which episodes of a training run Fig. 6 marks instead of averaging (a bool per row):
-    those one step long, and failures (``success`` 0) that ended within :data:`SHORT_FAILURE`
-    of the run's longest episode. Their reward per step is mostly the failure term of a
-    start the policy could not save, not the policy's tracking: averaged in, one of them
-    moves a curve of -3 by several units. A run without a ``success`` column marks the
-    one-step episodes only."""
-    steps = np.asarray(m["steps"], dtype=np.float64)
-    odd = steps <= 1
-    if "success" in m and steps.size:
-        failed = np.asarray(m["success"], dtype=np.float64) == 0
-        odd |= failed & (steps <= SHORT_FAILURE * float(np.nanmax(steps)))
-    return odd
-
-
-def smoothing_window(n: int) -> int:
-    """The moving average's window for ``n`` episodes: odd, about a tenth of them, at least
-    3 (1 below 3 episodes) and at most :data:`MAX_SMOOTHING`."""
-    if n < 3:
-        return 1
-    return min(max(3, 2 * (n // 20) + 1), MAX_SMOOTHING)
-
-
-def moving_average(y: np.ndarray, window: int, keep: np.ndarray | None = None) -> np.ndarray:
-    """Centred moving average of ``y`` over ``window`` (odd) points, shorter at the ends, of
-    the points ``keep`` selects (all by default); NaN where the window holds none of them."""
-    y = np.asarray(y, dtype=np.float64)
-    ok = np.isfinite(y) if keep is None else np.asarray(keep, bool) & np.isfinite(y)
-    half = window // 2
-    total = np.concatenate([[0.0], np.cumsum(np.where(ok, y, 0.0))])
-    count = np.concatenate([[0], np.cumsum(ok)])
-    idx = np.arange(len(y))
-    lo, hi = np.maximum(idx - half, 0), np.minimum(idx + half + 1, len(y))
-    n = count[hi] - count[lo]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 0, (total[hi] - total[lo]) / np.maximum(n, 1), np.nan)
-
-
-def reward_per_step(m: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Each episode's reward divided by its steps: episodes of any length on one scale."""
-    steps = np.asarray(m["steps"], dtype=np.float64)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(steps > 0, np.asarray(m["reward"], dtype=np.float64) / steps, np.nan)
-
-
-def _reward_figure(plt, groups: Sequence[_Group]):
-    """Fig. 6: reward per step. Per label the raw curve faint, its moving average of the
-    usual episodes on top (over seeds: their mean with a 95 % band), the unusual episodes
-    marked. The y range comes from the usual episodes; an unusual one beyond it sits on the
-    edge with its value written beside it."""
-    fig, ax = plt.subplots(figsize=(7.6, 4.0), layout="constrained")
-    rng, marks = _Range(), []
-    for g in groups:
-        per_run = [(_episodes(m, "reward"), reward_per_step(m), unusual_episodes(m))
-                   for m in g.runs]
-        x, raw = _align([r[0] for r in per_run], [r[1] for r in per_run])
-        _, odd = _align([r[0] for r in per_run], [r[2].astype(float) for r in per_run])
-        odd = odd > 0.5
-        window = smoothing_window(len(x))
-        smooth = np.stack([moving_average(y, window, ~o) for y, o in zip(raw, odd, strict=True)])
-        mean, half = mean_ci(smooth)
-        raw_mean = raw.mean(axis=0)
-        ax.plot(x, raw_mean, color=g.color, linewidth=0.7, alpha=0.3, gid=f"raw:{g.label}",
-                label="_nolegend_")
-        ax.plot(x, mean, color=g.color, linewidth=1.6, linestyle=g.style["linestyle"],
-                gid=f"smooth:{g.label}",
-                label=f"{g.run_label}\n(moving average of {window} episodes)" if window > 1
-                else g.run_label)
-        if half is not None:
-            ax.fill_between(x, mean - half, mean + half, color=g.color, alpha=BAND_ALPHA,
-                            linewidth=0, zorder=1.5)
-            rng.add(mean - half, mean + half)
-        rng.add(mean, np.where(odd.any(axis=0), np.nan, raw_mean))
-        ep = np.concatenate([x[o] for o in odd])
-        val = np.concatenate([y[o] for y, o in zip(raw, odd, strict=True)])
-        order = np.argsort(ep, kind="stable")
-        marks.append((g, ep[order], val[order]))
-    rng.apply(ax.set_ylim)
-    lo, hi = ax.get_ylim()
-    for g, ep, val in marks:
-        shown = np.clip(val, lo, hi)
-        ax.plot(ep, shown, color=g.color, gid=f"unusual:{g.label}", label="_nolegend_",
-                **UNUSUAL_MARKER)
-        for e, v, y in list(zip(ep, val, shown, strict=True))[:12]:
-            if v != y:  # beyond the range: on the edge, with its value
-                ax.annotate(f"{v:.3g}", (e, y), xytext=(4, 4 if y == lo else -10),
-                            textcoords="offset points", fontsize="x-small")
-    ax.plot([], [], color="0.4", linewidth=0.7, alpha=0.5, label="each episode")
-    if any(len(ep) for _, ep, _ in marks):
-        ax.plot([], [], color="0.75", label="unusual episode (not averaged):\n1 step, or "
-                f"failed within {100 * SHORT_FAILURE:g} %\nof the longest", **UNUSUAL_MARKER)
-    _style(ax, "Training reward per step", "reward per step\n(episode reward / steps)",
-           "episode")
-    _legend(fig)
-    return fig
 
 
 def training_figures(runs: Mapping[str, object]) -> dict[str, object]:
@@ -522,7 +234,9 @@ def training_figures(runs: Mapping[str, object]) -> dict[str, object]:
             for column in (c for c in columns if any(c not in m for m in g.runs)):
                 raise ValueError(f"run {g.label!r} has no column {column!r}")
         if ylabel is None:
-            figs[name] = _reward_figure(plt, groups)
+            from uav_track.reward_figure import reward_figure  # it draws with this module's
+
+            figs[name] = reward_figure(plt, groups)
             continue
         column = columns[0]
         fig, ax = plt.subplots(figsize=(7.6, 4.0), layout="constrained")

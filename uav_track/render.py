@@ -8,8 +8,7 @@ error, with a colour key in the bottom-left corner whose symbols are drawn as th
 draws them (a line, a red disc, a quadrotor seen from above). For the point mass the
 quadrotor's visual geoms are hidden and a white sphere marks the UAV. The "overview" camera
 is fitted to the frame's aspect ratio so the whole box just fills it (:func:`frame_box`).
-:class:`uav_track.viewer.TrackingViewer` draws the same scene live in MuJoCo's passive viewer
-(``render_mode="human"``) where a display exists.
+:class:`uav_track.viewer.TrackingViewer` draws it live where a display exists.
 
 The GL backend is chosen in :mod:`uav_track.gl`; live windows are :mod:`uav_track.viewer` and
 videos :mod:`uav_track.video`.
