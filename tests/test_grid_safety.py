@@ -395,9 +395,16 @@ def test_records_are_strict_json_and_read_back_as_written(tmp_path):
 
 
 # ---------------------------------------------------------------------------- 5: Ctrl-C
+def _as_at_a_terminal() -> None:
+    # A shell's background job (as CI may run the suite) starts with SIGINT ignored, and a
+    # child inherits that: Ctrl-C then never reaches Python. At a terminal it is the default.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(argv, out: Path) -> subprocess.Popen:
     return subprocess.Popen([*CLI, *argv, "--out", str(out)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_as_at_a_terminal)
 
 
 def _wait_for(proc: subprocess.Popen, ready, timeout: float = 300) -> None:
