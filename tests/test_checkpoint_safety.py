@@ -159,6 +159,16 @@ def test_a_checkpoint_missing_its_parts_is_one_line(good_run, tmp_path, capsys, 
         assert len(err.splitlines()) == 1 and said in err, err
 
 
+def test_checkpoints_load_from_many_threads_at_once(good_run):
+    # torch's allow-list is process-wide: unguarded, a thread leaving it cut another's load
+    # short ("unrecognized function"), 38 of 80 loads in 4 threads here.
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(4) as pool:
+        loaded = list(pool.map(lambda _: load_checkpoint(good_run)["loop"]["step"], range(40)))
+    assert loaded == [load_checkpoint(good_run)["loop"]["step"]] * 40
+
+
 def test_a_damaged_env_section_is_one_line_on_resume(good_run, tmp_path, capsys):
     run = _tampered(good_run, tmp_path, lambda c: c.update(env={"num_envs": 1}))
     assert main(["train", "--resume", str(run)]) == 2

@@ -8,6 +8,7 @@ import json
 import os
 import pickle
 import re
+import threading
 import warnings
 import zipfile
 from pathlib import Path
@@ -184,6 +185,11 @@ def _resolve(name: str) -> Any:
     return getattr(importlib.import_module(module), attr)
 
 
+# torch keeps its allow-list process-wide: a thread leaving ``safe_globals`` restores the list
+# it found, under another thread that is still loading, so our loads take turns.
+_LOAD_LOCK = threading.Lock()
+
+
 def checkpoint_globals() -> list[Any]:
     """The objects :data:`CHECKPOINT_GLOBALS` names (what ``torch.load`` may construct)."""
     return [_resolve(name) for name in CHECKPOINT_GLOBALS]
@@ -213,7 +219,8 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         raise ValueError(f"{path} is not a readable uav-track checkpoint (truncated or "
                          "corrupt?): not a torch zip file")
     try:
-        with torch.serialization.safe_globals(checkpoint_globals()), warnings.catch_warnings():
+        with _LOAD_LOCK, torch.serialization.safe_globals(checkpoint_globals()), \
+                warnings.catch_warnings():
             warnings.simplefilter("ignore")
             ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
