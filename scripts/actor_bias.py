@@ -19,8 +19,8 @@ import numpy as np
 import torch
 from learning_report import RECIPES, config_for, fly  # scripts/ is on sys.path
 
+from uav_track.targets.trajectories import make_trajectory
 from uav_track.training import make_env, make_training_agent, train_and_reset
-from uav_track.trajectories import make_trajectory
 
 
 def probe(agent, a_max: float) -> dict:

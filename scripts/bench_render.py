@@ -18,7 +18,7 @@ from pathlib import Path
 
 import uav_track  # noqa: F401  (selects the GL backend before mujoco loads)
 from uav_track.control import ReferenceController
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 
 
 def fps(plant: str, frames: int, width: int, height: int, camera: str) -> float:

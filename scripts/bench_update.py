@@ -28,7 +28,7 @@ import torch
 
 from uav_track.agents import default_agent_config, make_agent
 from uav_track.agents.fast.adam import FusedAdam
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 
 SIZES = {"64": {"critic_state_hidden": (64, 64), "critic_joint_hidden": 64},
          "default": {}}

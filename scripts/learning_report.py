@@ -7,7 +7,7 @@ alone and the agent's hybrid action on every evaluation target:
 
 - ``helix``: the paper's 60 s helix; ``accelerating_helix``: Fig. 16's;
 - ``training``: draws of the training family (``train_family``) at seeds no run trains on;
-- ``heldout``: the three shapes of :func:`uav_track.heldout.heldout_family` that training
+- ``heldout``: the three shapes of :func:`uav_track.targets.heldout.heldout_family` that training
   never samples (figure-eight, racetrack, conical spiral);
 - ``steps``: hover with step changes of the target.
 
@@ -37,9 +37,9 @@ import torch
 from uav_track.control import make_reference
 from uav_track.evaluation import evaluate
 from uav_track.experiments.stats import mean_ci
-from uav_track.heldout import heldout_family
+from uav_track.targets.heldout import heldout_family
+from uav_track.targets.trajectories import make_trajectory
 from uav_track.training import default_config, make_env, make_training_agent, train_and_reset
-from uav_track.trajectories import make_trajectory
 
 TUNE_SEEDS = (0, 1, 2)
 REPORT_SEEDS = (3, 4, 5, 6, 7)  # fixed before any tuning; never tuned on

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_track.control import make_reference
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 from uav_track.evaluation import evaluate
 from uav_track.plants import PLANTS, make_plant
 from uav_track.plants.responses import attitude_step, position_step, step_metrics, thrust_step

@@ -18,7 +18,7 @@ import traceback
 
 import numpy as np
 
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 
 
 def main() -> None:

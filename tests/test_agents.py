@@ -21,7 +21,7 @@ from uav_track.agents import (
 )
 from uav_track.agents.buffer import Batch
 from uav_track.agents.noise import GaussianNoise
-from uav_track.observations import OBS_DIMS
+from uav_track.task.observation import OBS_DIMS
 
 ACT = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
 SMALL = {"actor_hidden": (16, 16, 16), "critic_state_hidden": (16, 16),

@@ -15,7 +15,7 @@ from uav_track.agents import ALGOS, AgentConfig, agent_from_state_dict, default_
 from uav_track.agents import make_agent as _make_agent
 from uav_track.agents.fast import check, kernels
 from uav_track.agents.fast.adam import FusedAdam
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 
 VARIANTS = {
     "default": {},

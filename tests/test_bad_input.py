@@ -13,7 +13,7 @@ from conftest import TINY_AGENT
 
 from uav_track.agents import default_agent_config, make_agent
 from uav_track.cli import main
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 from uav_track.training import TrainConfig, default_config, load_agent, resume, train
 
 

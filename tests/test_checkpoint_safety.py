@@ -16,9 +16,9 @@ from conftest import TINY_AGENT
 
 import uav_track.training.files as files
 from uav_track.cli import main
+from uav_track.targets.trajectories import TRAJECTORIES
 from uav_track.training import default_config, load_checkpoint, resume, train
 from uav_track.training.files import CHECKPOINT_GLOBALS
-from uav_track.trajectories import TRAJECTORIES
 
 
 class Payload:

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from uav_track.control import ReferenceController
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 from uav_track.evaluation import evaluate
-from uav_track.observations import POS_SCALE
+from uav_track.task.observation import POS_SCALE
 
 
 def test_reference_tracks_noiseless_helix():

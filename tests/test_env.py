@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import uav_track  # noqa: F401 - registers the env ids
-from uav_track.env import TrackingEnv
-from uav_track.trajectories import FixedPoint, Helix
+from uav_track.envs import TrackingEnv
+from uav_track.targets.trajectories import FixedPoint, Helix
 
 MODES = [(task, obs) for task in ("catch", "track") for obs in ("paper", "error")]
 

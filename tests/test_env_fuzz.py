@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 
 any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)
 actions = st.lists(any_float, min_size=0, max_size=5)

@@ -5,7 +5,7 @@ import pytest
 
 from uav_track.control import ReferenceController
 from uav_track.evaluation import evaluate, tracking_metrics
-from uav_track.plots import read_log
+from uav_track.viz.plots import read_log
 
 
 def test_log_shapes_and_save_round_trip(tmp_path):

@@ -6,15 +6,15 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from uav_track.heldout import (
+from uav_track.targets.heldout import (
     HELDOUT_SHAPES,
     ConicalSpiral,
     FigureEight,
     Racetrack,
     heldout_family,
 )
-from uav_track.shapes import ChirpHelix, StepHover, Waypoints
-from uav_track.trajectories import (
+from uav_track.targets.shapes import ChirpHelix, StepHover, Waypoints
+from uav_track.targets.trajectories import (
     TRAIN_MAX_ACCEL,
     TRAIN_MAX_SPEED,
     TRAINING_DURATION,

@@ -9,7 +9,7 @@ from conftest import TINY_AGENT
 
 from uav_track.agents import default_agent_config, make_agent
 from uav_track.envs import TrackingEnv, TrackingVectorEnv
-from uav_track.observations import INTEGRAL_LIMIT, OBS_DIMS
+from uav_track.task.observation import INTEGRAL_LIMIT, OBS_DIMS
 
 
 def fly(env, actions, seed=3):

@@ -25,8 +25,8 @@ from uav_track.config_checks import machine_cores
 from uav_track.control import ReferenceController
 from uav_track.envs import TrackingEnv, TrackingVectorEnv
 from uav_track.evaluation import MAX_FLIGHT_STEPS, EvalResult, evaluate
-from uav_track.plots import read_log
 from uav_track.training import default_config, read_csv, train
+from uav_track.viz.plots import read_log
 
 
 def one_line_error(capsys, argv: list[str]) -> str:

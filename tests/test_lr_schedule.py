@@ -19,7 +19,7 @@ from conftest import agent_with_data as shared_agent_with_data
 from uav_track.agents import agent_from_state_dict, default_agent_config, make_agent
 from uav_track.agents.config import DEFAULT_OMITTED
 from uav_track.agents.fast import kernels
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 from uav_track.training import default_config, resume, train
 
 ON = {"lr_decay_steps": 400, "lr_end_factor": 0.1}

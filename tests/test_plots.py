@@ -7,7 +7,7 @@ from matplotlib.collections import PolyCollection
 
 from uav_track.control import ReferenceController
 from uav_track.evaluation import evaluate
-from uav_track.plots import (
+from uav_track.viz.plots import (
     accelerating_figures,
     mean_ci,
     read_log,

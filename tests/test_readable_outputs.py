@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import uav_track.cli as cli
-from uav_track import plots, reward_figure
+from uav_track.viz import plots, reward_figure
 
 # ------------------------------------------------------------------ usage errors
 
@@ -252,7 +252,7 @@ def mujoco_model():
 
 @pytest.mark.parametrize("size", [(320, 240), (160, 90), (90, 160)])
 def test_the_overview_camera_frames_the_whole_box(size):
-    from uav_track.render import TrackingRenderer, box_corners
+    from uav_track.viz.render import TrackingRenderer, box_corners
 
     width, height = size
     with TrackingRenderer(width, height, camera="overview", vehicle="marker") as r:
@@ -266,7 +266,7 @@ def test_the_overview_camera_frames_the_whole_box(size):
 
 
 def test_box_edges_are_drawn_where_they_project():
-    from uav_track.render import BOX_RGBA, TrackingRenderer, box_edges, key_rgb
+    from uav_track.viz.render import BOX_RGBA, TrackingRenderer, box_edges, key_rgb
 
     kw = dict(camera="overview", vehicle="marker", key=False)
     with TrackingRenderer(320, 240, **kw) as with_box, \
@@ -286,7 +286,7 @@ def test_box_edges_are_drawn_where_they_project():
 def test_the_key_draws_each_symbol_as_the_scene_draws_it(mujoco_model):
     import mujoco
 
-    from uav_track.render import (
+    from uav_track.viz.render import (
         ARM_RGBA,
         MARKER_RGBA,
         PROPELLER_RGBA,
@@ -332,7 +332,7 @@ def _pil_key(frame, entries):
     equal pixel for pixel)."""
     from PIL import Image, ImageDraw
 
-    from uav_track.render import _draw_swatch, _key_font, color_key_layout
+    from uav_track.viz.render import _draw_swatch, _key_font, color_key_layout
 
     (bx0, by0, bx1, by1), rows = color_key_layout(frame.shape, entries)
     out = frame.copy()
@@ -352,7 +352,7 @@ def _pil_key(frame, entries):
 def _pil_text(frame, lines):
     from PIL import Image, ImageDraw
 
-    from uav_track.render import _text_font
+    from uav_track.viz.render import _text_font
 
     img = Image.fromarray(frame)
     draw = ImageDraw.Draw(img)
@@ -365,7 +365,7 @@ def _pil_text(frame, lines):
 
 @pytest.mark.parametrize("shape", [(480, 640, 3), (240, 320, 3), (200, 90, 3)])
 def test_the_fast_overlays_equal_pil_pixel_for_pixel(shape, mujoco_model):
-    from uav_track.render import burn_text, color_key, key_entries
+    from uav_track.viz.render import burn_text, color_key, key_entries
 
     frame = np.random.default_rng(shape[0]).integers(0, 256, shape, dtype=np.uint8)
     for entries in (key_entries("marker"), key_entries("quadrotor", mujoco_model)):
@@ -376,7 +376,7 @@ def test_the_fast_overlays_equal_pil_pixel_for_pixel(shape, mujoco_model):
 
 
 def test_project_follows_the_follow_camera():
-    from uav_track.render import TrackingRenderer
+    from uav_track.viz.render import TrackingRenderer
 
     with TrackingRenderer(160, 120, camera="follow", vehicle="marker", target_radius=0.3,
                           key=False) as r:

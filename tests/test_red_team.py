@@ -28,8 +28,8 @@ from uav_track.agents.config import (
 from uav_track.cli import main
 from uav_track.envs import TrackingEnv, TrackingVectorEnv
 from uav_track.plants.quadrotor import TILT_MARGIN
+from uav_track.targets.trajectories import AcceleratingHelix, FixedPoint, Helix, SmoothPath
 from uav_track.training import default_config, load_checkpoint
-from uav_track.trajectories import AcceleratingHelix, FixedPoint, Helix, SmoothPath
 
 
 # --------------------------------------------------------------- 1. custom trajectories
@@ -304,7 +304,7 @@ def test_a_missing_backend_library_is_one_line_with_the_install_hint(tmp_path, c
 
 
 def test_mujoco_failing_to_import_is_one_line_with_the_install_hint(monkeypatch):
-    from uav_track.gl import import_mujoco
+    from uav_track.viz.gl import import_mujoco
 
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
     monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` raises ImportError

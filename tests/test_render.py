@@ -7,7 +7,7 @@ from gymnasium.wrappers import RecordVideo
 
 from uav_track.control import ReferenceController
 from uav_track.envs import TrackingEnv
-from uav_track.render import (
+from uav_track.viz.render import (
     KEY_MIN_HEIGHT,
     PATH_RGBA,
     TARGET_RGBA,
@@ -19,8 +19,8 @@ from uav_track.render import (
     key_entries,
     key_rgb,
 )
-from uav_track.video import record_video
-from uav_track.viewer import TrackingViewer
+from uav_track.viz.video import record_video
+from uav_track.viz.viewer import TrackingViewer
 
 
 @pytest.fixture(scope="module")
@@ -159,7 +159,7 @@ def test_quadrotor_key_uses_the_airframe_colour_and_small_frames_skip_it():
 
 
 def test_human_render_mode_without_a_display_is_one_clear_line(monkeypatch):
-    import uav_track.viewer as viewer
+    import uav_track.viz.viewer as viewer
 
     assert "human" in TrackingEnv.metadata["render_modes"]
     monkeypatch.delenv("DISPLAY", raising=False)

@@ -75,3 +75,18 @@ def test_no_module_is_oversized():
     sizes = {p.relative_to(ROOT).as_posix(): len(p.read_text().splitlines())
              for p in PKG.rglob("*.py")}
     assert {k: v for k, v in sizes.items() if v > MAX_LINES} == {}
+
+
+MAX_TOP_LEVEL = 10
+
+
+def test_few_top_level_modules_each_in_the_readme_tour():
+    top = sorted(p.stem for p in PKG.glob("*.py") if p.name != "__init__.py")
+    assert len(top) <= MAX_TOP_LEVEL, top
+    readme = (ROOT / "README.md").read_text()
+    tour = readme.split("## A short tour", 1)[1].split("\n## ", 1)[0]
+    rows = {line.split("|")[1].strip().strip("`") for line in tour.splitlines()
+            if line.startswith("| `uav_track.")}
+    assert {f"uav_track.{m}" for m in top} <= rows, sorted({f"uav_track.{m}" for m in top} - rows)
+    subpackages = {f"uav_track.{p.parent.name}" for p in PKG.glob("*/__init__.py")}
+    assert subpackages - {"uav_track.assets"} <= rows, sorted(subpackages - rows)

@@ -18,7 +18,7 @@ from conftest import agent_with_data as shared_agent_with_data
 
 from uav_track.agents import AgentConfig, agent_from_state_dict, default_agent_config, make_agent
 from uav_track.agents.config import DEFAULT_OMITTED, estimated_bytes
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 from uav_track.training import default_config, read_csv, resume, train
 
 TD3 = {"twin_critics": True, "target_noise": 0.2, "policy_delay": 2}

@@ -173,7 +173,7 @@ def test_short_training_learns_to_track_the_helix(algo, bound, tmp_path):
     untrained = default_config(algo, total_steps=1, run_dir=str(tmp_path / "u"),
                                progress=False)
     from uav_track.agents import make_agent
-    from uav_track.env import TrackingEnv
+    from uav_track.envs import TrackingEnv
 
     env = TrackingEnv(obs_mode="error")
     base = evaluate(make_agent(algo, env.observation_space, env.action_space,

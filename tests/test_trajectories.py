@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from uav_track.trajectories import (
+from uav_track.targets.trajectories import (
     TRAJECTORIES,
     WORKSPACE_HIGH,
     WORKSPACE_LOW,

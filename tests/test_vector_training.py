@@ -9,7 +9,7 @@ from conftest import TINY_AGENT
 from test_training import seeded_rows
 
 from uav_track.agents import default_agent_config, make_agent
-from uav_track.env import TrackingEnv
+from uav_track.envs import TrackingEnv
 from uav_track.training import default_config, read_csv, resume, train
 
 

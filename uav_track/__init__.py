@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from uav_track.gl import select_gl_backend
+from uav_track.viz.gl import select_gl_backend
 
 select_gl_backend()  # before anything imports mujoco: it reads MUJOCO_GL once, at import
 
@@ -10,7 +10,7 @@ from gymnasium.envs.registration import register, registry  # noqa: E402
 
 from uav_track.envs import TrackingEnv, TrackingVectorEnv  # noqa: E402
 from uav_track.evaluation import evaluate  # noqa: E402
-from uav_track.trajectories import (  # noqa: E402
+from uav_track.targets.trajectories import (  # noqa: E402
     AcceleratingHelix,
     Helix,
     Trajectory,

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_track.observations import ACC_SCALE, OBS_DIMS, POS_SCALE, VEL_SCALE
+from uav_track.task.observation import ACC_SCALE, OBS_DIMS, POS_SCALE, VEL_SCALE
 
 DEFAULT_KP = 9.0  # 1/s^2: natural frequency 3 rad/s
 DEFAULT_KD = 6.0  # 1/s: damping ratio 1 (critically damped)

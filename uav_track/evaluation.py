@@ -18,7 +18,7 @@ import numpy as np
 
 from uav_track.atomic import atomic_path, write_json
 from uav_track.envs import TrackingEnv
-from uav_track.trajectories import Trajectory
+from uav_track.targets.trajectories import Trajectory
 
 Policy = Callable[[np.ndarray], np.ndarray]
 

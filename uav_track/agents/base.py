@@ -38,7 +38,7 @@ from uav_track.agents.fast import FastUpdate, usable
 from uav_track.agents.networks import Actor, Critic, ErrorLog, ObsScaler
 from uav_track.agents.noise import make_noise
 from uav_track.agents.update import AutogradUpdate, UpdateBackend
-from uav_track.observations import OBS_DIMS
+from uav_track.task.observation import OBS_DIMS
 
 
 def _check_spaces(obs_space: gym.Space, act_space: gym.Space, config: AgentConfig) -> None:

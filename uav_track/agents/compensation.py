@@ -13,7 +13,7 @@ is copied. The component owns
   input of the network is the state after the UAV performs the action, and the output is the
   target difference". The C-Net regresses, on sampled next states s', onto the bounded
   observed error clip(k_p e_p(s') + k_d e_v(s'), -1, 1), a learned proportional(-derivative)
-  guide read only from the observation (``uav_track.observations``; e_v = v* - v with
+  guide read only from the observation (``uav_track.task.observation``; e_v = v* - v with
   obs_mode "error", -v with "state", which does not observe v*). ``"q_gradient"`` reads
   Eq. 18 literally: omega ascends Q(s, A(s) + beta C(s)) with A held fixed.
 
@@ -30,7 +30,7 @@ import torch
 
 from uav_track.agents.config import AgentConfig
 from uav_track.agents.networks import CNet, ObsScaler
-from uav_track.observations import ERROR_LAYOUTS, position_error, velocity_error
+from uav_track.task.observation import ERROR_LAYOUTS, position_error, velocity_error
 
 
 def compensation_weight(config: AgentConfig, step: int) -> float:

@@ -15,7 +15,7 @@ from typing import Any
 
 from uav_track.config_checks import check_field_types, check_known_fields
 from uav_track.names import OBS_MODES, canonical
-from uav_track.observations import OBS_DIMS
+from uav_track.task.observation import OBS_DIMS
 
 ALGOS = ("qac", "ddpg", "cqac", "cddpg")
 COMPENSATED = ("cqac", "cddpg")
@@ -53,7 +53,7 @@ class AgentConfig:
     obs_mode: str = "error"
     """Observation layout the agent is fed ("state" 9-D, "error" 12-D or "error_integral"
     15-D); checked against the observation space and used by the C-Net's target
-    (``uav_track.observations``)."""
+    (``uav_track.task.observation``)."""
     obs_norm: str = "none"
     """Input scaling: "box" maps the finite bounds of the observation space to [-1, 1];
     "none" (default) feeds it raw: TrackingEnv's bounds are loose safety limits, so "box"

@@ -23,8 +23,9 @@ def add_demo_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from uav_track import plots, training
-    from uav_track.video import check_video_args
+    from uav_track import training
+    from uav_track.viz import plots
+    from uav_track.viz.video import check_video_args
 
     # Every option is checked before the minutes of training.
     if args.steps < 1:
@@ -56,7 +57,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     logs = _evaluate_all(result.agent, config, out, name)
 
     if not args.no_video:
-        from uav_track.video import record_video
+        from uav_track.viz.video import record_video
 
         print(f"[3/4] rendering the helix flight to {video}")
         record_video(result.agent, str(video), trajectory="helix", fps=args.fps,

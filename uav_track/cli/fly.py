@@ -15,7 +15,7 @@ from uav_track.cli.common import (
     resolve_flight,
 )
 from uav_track.names import CAMERAS
-from uav_track.trajectories import TRAJECTORIES
+from uav_track.targets.trajectories import TRAJECTORIES
 
 
 def _add_flight_args(p) -> None:
@@ -84,8 +84,8 @@ def add_video_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_video(args: argparse.Namespace) -> int:
-    from uav_track.gl import check_render_backend
-    from uav_track.video import check_video_args, record_video
+    from uav_track.viz.gl import check_render_backend
+    from uav_track.viz.video import check_video_args, record_video
 
     if args.out is not None:
         check_video_args(args.out, args.fps)

@@ -38,7 +38,7 @@ def add_plot_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from uav_track import plots
+    from uav_track.viz import plots
 
     train = _labelled(args.train, "training run")
     helix = _labelled(args.eval, "evaluation log")

@@ -17,7 +17,7 @@ from gymnasium.utils import seeding
 from uav_track.envs.plant_batch import make_plant_batch
 from uav_track.envs.sizes import check_env_sizes
 from uav_track.names import check_name
-from uav_track.observations import INTEGRAL_LIMIT, OBS_DIMS
+from uav_track.targets.trajectories import Trajectory, check_trajectory_name, make_trajectory
 from uav_track.task import (
     TargetBatch,
     catch_start,
@@ -30,7 +30,7 @@ from uav_track.task import (
     row_dot,
     track_start,
 )
-from uav_track.trajectories import Trajectory, check_trajectory_name, make_trajectory
+from uav_track.task.observation import INTEGRAL_LIMIT, OBS_DIMS
 
 DEFAULT_TRAJECTORY = {"catch": "random_helix", "track": "helix"}
 # The failure term is the return of staying at the failure's distance forever at this
@@ -63,7 +63,7 @@ def episode_horizon(duration: float, dt: float, trajectory: str, name: str = "dt
 def _name(spec: str | Trajectory) -> str:
     if isinstance(spec, str):
         return spec
-    from uav_track.trajectories import describe
+    from uav_track.targets.trajectories import describe
 
     return describe(spec)
 
@@ -190,7 +190,7 @@ class TrackingCore:
             target = make_trajectory(check_trajectory_name(spec), rng)
             duration = target.duration
         elif isinstance(spec, Trajectory):
-            from uav_track.trajectories import MAX_EPISODE_STEPS, check_trajectory, describe
+            from uav_track.targets.trajectories import MAX_EPISODE_STEPS, check_trajectory, describe
 
             target = spec
             # A custom target is checked before it is flown (finite, shape (3,), a finite

@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from uav_track.envs.core import DEFAULT_TRAJECTORY, TASK_ATTRIBUTES, TrackingCore
 from uav_track.names import check_name
-from uav_track.trajectories import Trajectory
+from uav_track.targets.trajectories import Trajectory
 
 _TRAIL_LENGTH = 200  # agent steps of UAV trail drawn in frames (10 s at dt = 0.05 s)
 
@@ -40,7 +40,7 @@ class TrackingEnv(gym.Env):
     | 3-5   | UAV velocity v           | m/s  |
     | 6-8   | target position p*       | m    |
 
-    ``obs_mode="error"`` (12-D, see :mod:`uav_track.observations`):
+    ``obs_mode="error"`` (12-D, see :mod:`uav_track.task.observation`):
 
     | index | quantity                 | unit  |
     |-------|--------------------------|-------|
@@ -96,7 +96,7 @@ class TrackingEnv(gym.Env):
       "quadrotor_ideal" (ideal rigid body), "quadrotor" (the credible airframe) or
       "quadrotor_mismatch" (per-episode model mismatch).
     - ``task``: "catch" or "track".
-    - ``trajectory``: a name from :data:`uav_track.trajectories.TRAJECTORIES` or a
+    - ``trajectory``: a name from :data:`uav_track.targets.trajectories.TRAJECTORIES` or a
       :class:`Trajectory`; default "random_helix" for catch, "helix" for track.
     - ``obs_mode``: "state", "error" or "error_integral". ``reward``: "zero_inside",
       "dense", "precise" or "log". (The 0.1
@@ -116,9 +116,9 @@ class TrackingEnv(gym.Env):
       reward).
     - ``render_mode``: None, "rgb_array" or "human". "rgb_array": ``render()`` returns an
       RGB frame of ``render_size`` = (width, height) pixels, shape (height, width, 3), uint8,
-      drawn by :class:`uav_track.render.TrackingRenderer` (MuJoCo offscreen, EGL or OSMesa)
+      drawn by :class:`uav_track.viz.render.TrackingRenderer` (MuJoCo offscreen, EGL or OSMesa)
       with a colour key. "human": ``render()`` draws the state in MuJoCo's passive viewer
-      (:class:`uav_track.viewer.TrackingViewer`, opened at the first call; the plant's own
+      (:class:`uav_track.viz.viewer.TrackingViewer`, opened at the first call; the plant's own
       model for the quadrotor rungs), paced to ``render_fps``, and returns None; without a
       display (``$DISPLAY`` unset, not macOS) the constructor raises ``RuntimeError``.
     - ``render_camera``: "follow" (keeps UAV and target in view), "overview", "chase"
@@ -146,7 +146,7 @@ class TrackingEnv(gym.Env):
                 f"{self.metadata['render_modes']} or None"
             )
         if render_mode == "human":
-            from uav_track.viewer import check_display
+            from uav_track.viz.viewer import check_display
 
             check_display()  # one line now, not a GLFW error at the first render()
         render_camera = check_name("camera", render_camera, "render_camera")
@@ -222,8 +222,8 @@ class TrackingEnv(gym.Env):
             return None
         if self.target is None:
             raise RuntimeError("call reset() before render()")
-        from uav_track.render import TrackingRenderer, frame_label
-        from uav_track.viewer import TrackingViewer
+        from uav_track.viz.render import TrackingRenderer, frame_label
+        from uav_track.viz.viewer import TrackingViewer
 
         model, data = getattr(self.plant, "model", None), getattr(self.plant, "data", None)
         vehicle = "quadrotor" if model is not None else "marker"

@@ -19,7 +19,7 @@ def grid_figures(records: Sequence[RunRecord | Mapping[str, Any]], out_dir: str 
                  fmt: str = "png") -> dict[str, list[Path]]:
     """Training curves (Fig. 6-9), helix (10-15), accelerating helix (16-18) per plant,
     written to ``out_dir/<plant>/``; returns the paths per plant."""
-    from uav_track import plots
+    from uav_track.viz import plots
 
     out = Path(out_dir)
     records = as_records(records)

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_track.gl import import_mujoco
 from uav_track.plants.attitude import AttitudeGains, VehicleParams
 from uav_track.plants.bounds import (
     MAX_LATENCY,
@@ -19,6 +18,7 @@ from uav_track.plants.bounds import (
     MAX_VELOCITY_NOISE_STD,
     check_bounded,
 )
+from uav_track.viz.gl import import_mujoco
 
 mujoco = import_mujoco()
 

@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 
-from uav_track.gl import import_mujoco
 from uav_track.plants import substeps
 from uav_track.plants.attitude import AttitudeController, AttitudeGains
 from uav_track.plants.base import Plant
@@ -40,6 +39,7 @@ from uav_track.plants.model import (  # noqa: F401  (model_path, vehicle_params:
     rotor_params,
     vehicle_params,
 )
+from uav_track.viz.gl import import_mujoco
 
 mujoco = import_mujoco()  # an unusable MUJOCO_GL is a one-line RuntimeError with the hint
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from uav_track.gl import import_mujoco
+from uav_track.viz.gl import import_mujoco
 
 mujoco = import_mujoco()
 

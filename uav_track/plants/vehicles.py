@@ -35,8 +35,8 @@ MISMATCH = {
 
 @lru_cache(maxsize=1)
 def _identified() -> dict[str, float]:
-    from uav_track.gl import import_mujoco
     from uav_track.plants.quadrotor import model_path, rotor_params
+    from uav_track.viz.gl import import_mujoco
 
     mujoco = import_mujoco()
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uav_track.trajectories import WORKSPACE_HIGH, WORKSPACE_LOW, WORKSPACE_MARGIN
+from uav_track.targets.trajectories import WORKSPACE_HIGH, WORKSPACE_LOW, WORKSPACE_MARGIN
 
 
 def catch_start(p_target: np.ndarray, rng: np.random.Generator,

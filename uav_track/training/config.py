@@ -21,8 +21,8 @@ from uav_track.envs.core import DEFAULT_FAILURE_GAMMA, episode_horizon
 from uav_track.envs.sizes import check_env_sizes
 from uav_track.evaluation import check_flight
 from uav_track.names import OBS_MODES, PLANTS, REWARDS, TASKS, canonical, check_name
+from uav_track.targets.trajectories import TRAJECTORIES, make_trajectory
 from uav_track.training.presets import PRESET_TABLE, preset_env
-from uav_track.trajectories import TRAJECTORIES, make_trajectory
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class EnvConfig:
     task: str = "track"
     """"catch" (the paper's training episode, ends on success) or "track" (fly a path)."""
     trajectory: str = "random_helix"
-    """Training target trajectory name (uav_track.trajectories.TRAJECTORIES)."""
+    """Training target trajectory name (uav_track.targets.trajectories.TRAJECTORIES)."""
     obs_mode: str = "error"
     """Observation layout "state" (p, v, p*) or "error" (p*-p, v*-v, v*, a*)."""
     reward: str = "dense"

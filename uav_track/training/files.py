@@ -166,15 +166,16 @@ CHECKPOINT_GLOBALS = (
     "numpy.random.bit_generator.__pyx_unpickle_SeedSequence",
     "mujoco._structs.MjData", "mujoco._structs.MjModel",
     "uav_track.envs.plant_batch.PlantList", "uav_track.envs.plant_batch.PointMassBatch",
-    "uav_track.heldout.ConicalSpiral", "uav_track.heldout.FigureEight",
-    "uav_track.heldout.Racetrack",
+    "uav_track.targets.heldout.ConicalSpiral", "uav_track.targets.heldout.FigureEight",
+    "uav_track.targets.heldout.Racetrack",
     "uav_track.plants.attitude.AttitudeController", "uav_track.plants.attitude.AttitudeGains",
     "uav_track.plants.attitude.VehicleParams", "uav_track.plants.model.RotorParams",
     "uav_track.plants.quadrotor.QuadrotorPlant",
-    "uav_track.shapes.ChirpHelix", "uav_track.shapes.StepHover", "uav_track.shapes.Waypoints",
-    "uav_track.task.targets.TargetBatch", "uav_track.trajectories.AcceleratingHelix",
-    "uav_track.trajectories.FixedPoint", "uav_track.trajectories.Helix",
-    "uav_track.trajectories.SmoothPath",
+    "uav_track.targets.shapes.ChirpHelix", "uav_track.targets.shapes.StepHover",
+    "uav_track.targets.shapes.Waypoints",
+    "uav_track.targets.batch.TargetBatch", "uav_track.targets.trajectories.AcceleratingHelix",
+    "uav_track.targets.trajectories.FixedPoint", "uav_track.targets.trajectories.Helix",
+    "uav_track.targets.trajectories.SmoothPath",
 )
 
 
@@ -190,9 +191,24 @@ def _resolve(name: str) -> Any:
 _LOAD_LOCK = threading.Lock()
 
 
+# Where the target classes lived before 0.3 grouped them in uav_track.targets: checkpoints
+# written then name them so, and still load.
+LEGACY_MODULES = {"uav_track.heldout": "uav_track.targets.heldout",
+                  "uav_track.shapes": "uav_track.targets.shapes",
+                  "uav_track.task.targets": "uav_track.targets.batch",
+                  "uav_track.trajectories": "uav_track.targets.trajectories"}
+
+
 def checkpoint_globals() -> list[Any]:
-    """The objects :data:`CHECKPOINT_GLOBALS` names (what ``torch.load`` may construct)."""
-    return [_resolve(name) for name in CHECKPOINT_GLOBALS]
+    """The objects :data:`CHECKPOINT_GLOBALS` names (what ``torch.load`` may construct), and
+    the same objects under their :data:`LEGACY_MODULES` names."""
+    found: list[Any] = [_resolve(name) for name in CHECKPOINT_GLOBALS]
+    for name in CHECKPOINT_GLOBALS:
+        module, _, attr = name.rpartition(".")
+        for old, new in LEGACY_MODULES.items():
+            if module == new:
+                found.append((_resolve(name), f"{old}.{attr}"))
+    return found
 
 
 def _refusal(path: Path, e: Exception) -> str:

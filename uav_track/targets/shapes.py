@@ -1,8 +1,8 @@
 """Target shapes beyond the paper's helix, and the checks every trajectory shares.
 
 The lowest layer of the trajectory code (it imports nothing from :mod:`uav_track`), so that
-:mod:`uav_track.trajectories` can register generators built from these shapes. Every class
-follows the :class:`~uav_track.trajectories.Trajectory` protocol: ``pos`` (m), ``vel``
+:mod:`uav_track.targets.trajectories` can register generators built from these shapes. Every class
+follows the :class:`~uav_track.targets.trajectories.Trajectory` protocol: ``pos`` (m), ``vel``
 (m/s) and ``acc`` (m/s^2) in the world frame, vectorised over time ``t`` (s), and a
 ``duration`` (s). Velocity and acceleration are the exact derivatives of position.
 
@@ -227,7 +227,7 @@ class ChirpHelix:
     ``theta(t) = phase + omega0 t + (omega1 - omega0) t^2 / (2 duration)`` (rad), so the
     rate goes from ``omega0`` to ``omega1`` (rad/s) over ``duration`` (s), on a circle of
     ``radius`` (m) about ``center`` (x, y in m), climbing at ``climb`` (m/s) from ``z0`` (m).
-    Not a :class:`~uav_track.trajectories.Helix` subclass on purpose: the env's stacked
+    Not a :class:`~uav_track.targets.trajectories.Helix` subclass on purpose: the env's stacked
     helix fast path assumes a constant rate.
     """
 

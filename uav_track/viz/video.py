@@ -1,4 +1,5 @@
-"""Real-time mp4 videos of a tracking flight, rendered headless (see :mod:`uav_track.render`)."""
+"""Real-time mp4 videos of a tracking flight, rendered headless (see
+:mod:`uav_track.viz.render`)."""
 
 from __future__ import annotations
 
@@ -33,8 +34,8 @@ def record_video(
 
     from uav_track.envs import TrackingEnv
     from uav_track.evaluation import as_policy, check_flight
-    from uav_track.gl import check_render_backend
     from uav_track.progress import progress_bar
+    from uav_track.viz.gl import check_render_backend
 
     check_video_args(path, fps)
     check_render_backend()  # a GL failure is one line before the progress bar, not after it

@@ -9,7 +9,7 @@ The paper's experiments (Section 3.2) are :class:`Helix` (Fig. 10-15) and
 :class:`AcceleratingHelix` (Fig. 16-18). Training targets are drawn by :func:`make_trajectory`
 from a numpy ``Generator`` and always stay inside the workspace for their whole duration;
 "train_family" (:func:`random_training_target`) spans the speeds, accelerations and shapes
-of issue 14, and :mod:`uav_track.heldout` holds the shapes it never draws.
+of issue 14, and :mod:`uav_track.targets.heldout` holds the shapes it never draws.
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from uav_track.heldout import heldout_family
-from uav_track.shapes import ChirpHelix, StepHover, Waypoints, describe, leg_profile
-from uav_track.shapes import check_duration as _check_duration
-from uav_track.shapes import check_finite as _finite
-from uav_track.shapes import stack_xyz as _stack
+from uav_track.targets.heldout import heldout_family
+from uav_track.targets.shapes import ChirpHelix, StepHover, Waypoints, describe, leg_profile
+from uav_track.targets.shapes import check_duration as _check_duration
+from uav_track.targets.shapes import check_finite as _finite
+from uav_track.targets.shapes import stack_xyz as _stack
 
 WORKSPACE_LOW = 0.0  # m, every axis
 WORKSPACE_HIGH = 10.0  # m, every axis
@@ -430,7 +430,7 @@ TRAINING_FAMILY: dict[str, tuple[Callable[[np.random.Generator], Trajectory], fl
 
 def random_training_target(rng: np.random.Generator) -> Trajectory:
     """One draw of the training family: a shape of :data:`TRAINING_FAMILY`, then its
-    parameters. Never a shape of :mod:`uav_track.heldout`."""
+    parameters. Never a shape of :mod:`uav_track.targets.heldout`."""
     generators, weights = zip(*TRAINING_FAMILY.values(), strict=True)
     return generators[int(rng.choice(len(generators), p=weights))](rng)
 
@@ -454,7 +454,7 @@ TRAJECTORIES: dict[str, Callable[[np.random.Generator], Trajectory]] = {
 }
 """Trajectory names: the paper's two fixed test paths, the random training generators
 ("train_family" is issue 14's broad one; "steps" its step-change part) and, for evaluation
-only, "heldout_family" (one of :func:`uav_track.heldout.heldout_family`'s targets)."""
+only, "heldout_family" (one of :func:`uav_track.targets.heldout.heldout_family`'s targets)."""
 
 
 def check_trajectory_name(name: str) -> str:

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uav_track.render import (
+from uav_track.viz.render import (
     _VEHICLE_GROUP,
     KeyEntry,
     decorate_scene,

@@ -8,10 +8,10 @@ error, with a colour key in the bottom-left corner whose symbols are drawn as th
 draws them (a line, a red disc, a quadrotor seen from above). For the point mass the
 quadrotor's visual geoms are hidden and a white sphere marks the UAV. The "overview" camera
 is fitted to the frame's aspect ratio so the whole box just fills it (:func:`frame_box`).
-:class:`uav_track.viewer.TrackingViewer` draws it live where a display exists.
+:class:`uav_track.viz.viewer.TrackingViewer` draws it live where a display exists.
 
-The GL backend is chosen in :mod:`uav_track.gl`; live windows are :mod:`uav_track.viewer` and
-videos :mod:`uav_track.video`.
+The GL backend is chosen in :mod:`uav_track.viz.gl`; live windows are
+:mod:`uav_track.viz.viewer` and videos :mod:`uav_track.viz.video`.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uav_track.gl import gl_error, import_mujoco
 from uav_track.names import check_name
-from uav_track.trajectories import WORKSPACE_HIGH, WORKSPACE_LOW
+from uav_track.targets.trajectories import WORKSPACE_HIGH, WORKSPACE_LOW
+from uav_track.viz.gl import gl_error, import_mujoco
 
 TARGET_RGBA = np.array([0.9, 0.15, 0.1, 0.75], dtype=np.float32)  # see-through: vehicle inside
 PATH_RGBA = np.array([0.2, 0.5, 1.0, 0.8], dtype=np.float32)

@@ -3,7 +3,7 @@
 Fixed in code before any tuning (issue 14, item 2), so that "generalises to targets it
 never saw" means something: :func:`heldout_family` returns the same instances every call.
 The shapes are chosen outside the span of the training generators in
-:func:`uav_track.trajectories.random_training_target` (constant-rate helices and chirped
+:func:`uav_track.targets.trajectories.random_training_target` (constant-rate helices and chirped
 helices of constant radius, finite sums of sinusoids, rest-to-rest straight legs, steps):
 
 - :class:`FigureEight`, a lemniscate of Bernoulli in a tilted plane: rational in sin/cos,
@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from uav_track.shapes import check_duration, check_finite, time_and_trig, xyz_array
+from uav_track.targets.shapes import check_duration, check_finite, time_and_trig, xyz_array
 
 HELDOUT_DURATION = 60.0  # s, as the training targets
 

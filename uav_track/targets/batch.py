@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uav_track.trajectories import Helix, Trajectory, check_sample, describe
+from uav_track.targets.trajectories import Helix, Trajectory, check_sample, describe
 
 # From this many envs on, helices are evaluated from stacked parameters in one numpy call;
 # below it, each trajectory's own scalar path is faster. Both give the same bits (numpy's

@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from uav_track.figure_parts import (
+from uav_track.viz.figure_parts import (
     BAND_ALPHA,
     _align,
     _episodes,

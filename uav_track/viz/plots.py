@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_track.atomic import atomic_path
-from uav_track.figure_parts import (  # noqa: F401  (mean_ci, student_t_quantile: public)
+from uav_track.viz.figure_parts import (  # noqa: F401  (mean_ci, student_t_quantile: public)
     BAND_ALPHA,
     CI_LEVEL,
     EARLY_SUFFIX,
@@ -41,7 +41,7 @@ from uav_track.figure_parts import (  # noqa: F401  (mean_ci, student_t_quantile
     mean_ci,
     student_t_quantile,
 )
-from uav_track.logs import read_log, read_metrics_csv  # noqa: F401  (the figures' inputs)
+from uav_track.viz.logs import read_log, read_metrics_csv  # noqa: F401  (the figures' inputs)
 
 AXES = "xyz"
 FORMATS = ("png", "svg", "pdf")
@@ -234,7 +234,7 @@ def training_figures(runs: Mapping[str, object]) -> dict[str, object]:
             for column in (c for c in columns if any(c not in m for m in g.runs)):
                 raise ValueError(f"run {g.label!r} has no column {column!r}")
         if ylabel is None:
-            from uav_track.reward_figure import reward_figure  # it draws with this module's
+            from uav_track.viz.reward_figure import reward_figure  # it draws with this module's
 
             figs[name] = reward_figure(plt, groups)
             continue
