@@ -3,7 +3,9 @@
 Trains a fixed set of small configurations (every agent, both presets, both plants, one env
 and parallel envs) and hashes what each run produced: the per-episode and evaluation metrics
 (wall-clock columns left out) and every parameter of the final agent. ``--write`` stores them
-in tests/data/seed_hashes.json; without it the script compares against that file.
+as the "seed_hashes" of this machine's build in tests/data/golden.json (where every pinned
+digest of the tests lives, keyed by build, read through tests/conftest.py); without it the
+script compares against the hashes stored for this build.
 
     python scripts/seed_hashes.py --write   # on the reference code
     python scripts/seed_hashes.py           # on the new code: prints a table, exits 1 on a change
@@ -13,7 +15,8 @@ own generator (as N independent TrackingEnvs do), which changed their numbers by
 The paper-preset cases were re-stored once more when that preset took the paper's OU noise.
 All were re-stored on the library versions a fresh install resolves (:func:`build`), after
 the code of the last landed version was shown to give the same hashes as the new code
-there: the old store's versions gave other bits for the same code.
+there: the old store's versions gave other bits for the same code. On a build the file holds
+no hashes for, the script compares with another build's and says so.
 """
 
 from __future__ import annotations
@@ -30,13 +33,17 @@ import torch
 
 from uav_track.training import WALL_CLOCK_FIELDS, default_config, train
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from conftest import GOLDEN_FILE, golden, golden_build, golden_builds, store_golden  # noqa: E402
+
 # The evaluation columns the hashes were first stored with (later columns, such as the
 # actor-alone ones, are additions and left out).
 EVAL_COLUMNS = ("step", "pos_err_mean", "pos_err_rms", "pos_err_max", "pos_err_mean_x",
                 "pos_err_mean_y", "pos_err_mean_z", "vel_err_mean", "frac_within_r",
                 "completed")
 
-STORE = Path(__file__).resolve().parents[1] / "tests" / "data" / "seed_hashes.json"
+SECTION = "seed_hashes"
+"""The section of tests/data/golden.json these hashes live in."""
 _FAST = {"learning_starts": 200, "actor_starts": 300, "batch_size": 32}
 
 # name -> (algo, preset, env overrides, train overrides)
@@ -100,6 +107,19 @@ def build() -> dict[str, str]:
             "numpy": np.__version__, "mujoco": mujoco.__version__}
 
 
+class _StoreView:
+    """This build's stored hashes as ``json.loads(STORE.read_text())`` gives them to
+    tests/test_training.py: the build's fields (:func:`build`) and ``cases``; without hashes
+    for this build, only an empty ``cases``, so that the test checks two runs agree."""
+
+    def read_text(self) -> str:
+        cases = golden(SECTION)
+        return json.dumps({"cases": {}} if cases is None else {**build(), "cases": cases})
+
+
+STORE = _StoreView()
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--write", action="store_true", help="store the hashes (reference code)")
@@ -109,21 +129,27 @@ def main(argv: list[str] | None = None) -> int:
     names = args.only or list(CASES)
     with tempfile.TemporaryDirectory() as tmp:
         got = {name: run_case(name, Path(tmp)) for name in names}
+    mine = golden_build()
     if args.write:  # --only updates those cases and keeps the others
-        cases = json.loads(STORE.read_text())["cases"] if args.only and STORE.exists() else {}
-        cases.update(got)
-        STORE.write_text(json.dumps({**build(), "cases": cases}, indent=2) + "\n")
-        print(f"wrote {len(got)} cases to {STORE}")
+        cases = {**(golden(SECTION) or {}), **got} if args.only else got
+        store_golden(SECTION, cases)
+        print(f"wrote {len(got)} cases for {mine} to {GOLDEN_FILE}")
         return 0
-    data = json.loads(STORE.read_text())
-    stored, mine = data["cases"], build()
-    if {k: data.get(k) for k in mine} != mine:
-        print(f"note: the hashes were stored on {({k: data.get(k) for k in mine})}, this is "
-              f"{mine}: a difference may be the libraries', not the code's")
+    stored = golden(SECTION)
+    if stored is None:
+        others = [b for b in golden_builds() if golden(SECTION, b) is not None]
+        if not others:
+            print(f"no seed hashes stored in {GOLDEN_FILE}: run with --write on the reference "
+                  "code", file=sys.stderr)
+            return 1
+        stored = golden(SECTION, others[0])
+        print(f"note: no hashes are stored for this build ({mine}); comparing with those of "
+              f"{others[0]}: a difference may be the libraries', not the code's")
     bad = 0
     print(f"{'case':28s} {'episodes':>9s} {'evals':>6s} {'weights':>8s}")
     for name, h in got.items():
-        ok = {k: h[k] == stored[name][k] for k in ("episodes", "evals", "weights")}
+        ok = {k: name in stored and h[k] == stored[name][k]
+              for k in ("episodes", "evals", "weights")}
         bad += not all(ok.values())
         print(f"{name:28s} " + " ".join(f"{'same' if v else 'DIFF':>8s}" for v in ok.values()))
     return 1 if bad else 0

@@ -1,4 +1,7 @@
+import json
 import warnings
+from collections.abc import Callable
+from pathlib import Path
 
 import gymnasium as gym
 import pytest
@@ -26,20 +29,55 @@ def strict_checker():
     return strict_check_env
 
 
-# Digests and hashes pinned in tests hold for one build: torch's CPU kernels reduce in
-# another order on another instruction set (AVX2 vs AVX-512), and numpy and mujoco versions
-# move bits too. On any other build a pinned test checks that two runs agree instead.
-GOLDEN_BUILD = "torch 2.13.0+cpu AVX2, numpy 2.4.6, mujoco 4.1.0"
+# Digests pinned for seeded numbers hold for one build: torch's CPU kernels reduce in another
+# order on another instruction set (AVX2 vs AVX-512), and numpy and mujoco versions move bits
+# too. Every pinned digest lives in GOLDEN_FILE, keyed by the build it holds for, and is read
+# through golden(); on a build the file holds none for, a pinned test checks that two runs
+# agree instead (assert_golden). Tests that pin bits carry the `golden` marker.
+GOLDEN_FILE = Path(__file__).resolve().parent / "data" / "golden.json"
 
 
 def golden_build() -> str:
-    """This machine's build, spelled as :data:`GOLDEN_BUILD`."""
+    """This machine's build, as the keys of GOLDEN_FILE spell it: torch's version and the CPU
+    kernels it picks, numpy's and mujoco's versions."""
     import mujoco
     import numpy
     import torch
 
     return (f"torch {torch.__version__} {torch.backends.cpu.get_cpu_capability()}, "
             f"numpy {numpy.__version__}, mujoco {mujoco.__version__}")
+
+
+def golden(section: str, build: str | None = None) -> dict | None:
+    """The digests of ``section`` stored for ``build`` (default: this machine's), or None if
+    GOLDEN_FILE holds none for that build."""
+    builds = json.loads(GOLDEN_FILE.read_text())["builds"]
+    return builds.get(build or golden_build(), {}).get(section)
+
+
+def golden_builds() -> list[str]:
+    """The builds GOLDEN_FILE holds digests for."""
+    return list(json.loads(GOLDEN_FILE.read_text())["builds"])
+
+
+def store_golden(section: str, digests: dict, build: str | None = None) -> None:
+    """Store ``digests`` as ``section`` of ``build`` (default: this machine's), replacing
+    that section only (scripts/seed_hashes.py --write)."""
+    data = json.loads(GOLDEN_FILE.read_text())
+    data["builds"].setdefault(build or golden_build(), {})[section] = digests
+    GOLDEN_FILE.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def assert_golden(section: str, key: str, run: Callable[[], str]) -> None:
+    """``run()``'s digest is the one stored under ``section``/``key`` for this build; on a
+    build GOLDEN_FILE holds no ``section`` for, a second ``run()`` gives the first's digest
+    (a seed gives one result), since the stored bits cannot be checked there."""
+    stored = golden(section)
+    got = run()
+    if stored is None:
+        assert run() == got, f"{section}/{key}: two runs of one seed differ"
+        return
+    assert got == stored[key], f"{section}/{key}: {got} != {stored[key]} stored for this build"
 
 
 # Networks small enough that a few hundred training steps take a second.

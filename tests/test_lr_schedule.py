@@ -13,7 +13,7 @@ import io
 import numpy as np
 import pytest
 import torch
-from conftest import GOLDEN_BUILD, SMALL_AGENT, TINY_AGENT, golden_build
+from conftest import SMALL_AGENT, TINY_AGENT, assert_golden
 from conftest import agent_with_data as shared_agent_with_data
 
 from uav_track.agents import agent_from_state_dict, default_agent_config, make_agent
@@ -76,28 +76,25 @@ def expected_lr(base: float, steps: int, decay: int, end: float) -> float:
 
 
 # ------------------------------------------------------------------------------ off
-# Stored by this file's digest() on the code before the schedule existed, then re-stored on
-# GOLDEN_BUILD from the code of the last version that matched them on the old build.
-BEFORE = {("qac", False): "6d0e1c3c2e37496a", ("ddpg", False): "dd1eba83aceae1b8",
-          ("cqac", False): "ecd0dd562bd9c531", ("cddpg", False): "54a1486312d1f07d",
-          ("cddpg", True): "f35cb4d2868210b8"}
-
-
+# tests/data/golden.json "lr_schedule_off" (key: the algo, "-twin" with twin critics): stored
+# by this file's digest() on the code before the schedule existed, then re-stored from the
+# code of the last version that matched them.
+@pytest.mark.golden
 @pytest.mark.parametrize("off", [{}, {"lr_decay_steps": 500, "lr_end_factor": 1.0},
                                  {"lr_decay_steps": 0, "lr_end_factor": 0.5}],
                          ids=["defaults", "factor_1", "steps_0"])
 @pytest.mark.parametrize("backend", ["fast", "autograd"])
 @pytest.mark.parametrize(("algo", "twin"), CASES)
 def test_off_gives_the_bits_stored_before_the_schedule(algo, twin, backend, off):
+    """Pins the bits of the builds golden.json holds; on any other, two runs agree."""
     twin_kw = {"twin_critics": True} if twin else {}
-    agent = agent_with_data(algo, backend, **twin_kw, **off)
-    run_updates(agent)
-    if golden_build() != GOLDEN_BUILD:  # bits of another build: one seed, one result
-        again = agent_with_data(algo, backend, **twin_kw, **off)
-        run_updates(again)
-        assert digest(agent) == digest(again)
-        return
-    assert digest(agent) == BEFORE[(algo, twin)]
+
+    def run() -> str:
+        agent = agent_with_data(algo, backend, **twin_kw, **off)
+        run_updates(agent)
+        return digest(agent)
+
+    assert_golden("lr_schedule_off", f"{algo}-twin" if twin else algo, run)
 
 
 @pytest.mark.parametrize(("algo", "twin"), CASES)

@@ -13,7 +13,7 @@ import io
 import numpy as np
 import pytest
 import torch
-from conftest import GOLDEN_BUILD, TINY_AGENT, golden_build
+from conftest import TINY_AGENT, assert_golden
 from conftest import agent_with_data as shared_agent_with_data
 
 from uav_track.agents import AgentConfig, agent_from_state_dict, default_agent_config, make_agent
@@ -80,24 +80,20 @@ def flat(module) -> torch.Tensor:
 
 
 # ------------------------------------------------------------------------------ off
-# Stored by this file's digest() on the code before the options existed, then re-stored on
-# GOLDEN_BUILD from the code of the last version that matched them on the old build.
-BEFORE = {"qac": "7a6cfbce23793ac7", "ddpg": "b706a1e0245092c3", "cqac": "1889e0f036494cfb",
-          "cddpg": "a8ef979e53abf5b5"}
-
-
+# tests/data/golden.json "td3_options_off": stored by this file's digest() on the code before
+# the options existed, then re-stored from the code of the last version that matched them.
+@pytest.mark.golden
 @pytest.mark.parametrize("backend", ["fast", "autograd"])
-@pytest.mark.parametrize("algo", list(BEFORE))
+@pytest.mark.parametrize("algo", ["qac", "ddpg", "cqac", "cddpg"])
 def test_defaults_give_the_bits_stored_before_the_options(algo, backend):
-    agent = agent_with_data(algo, backend)
-    assert agent.critic2 is None and agent.config.policy_delay == 1
-    run_updates(agent, 12)
-    if golden_build() != GOLDEN_BUILD:  # bits of another build: one seed, one result
-        again = agent_with_data(algo, backend)
-        run_updates(again, 12)
-        assert digest(agent) == digest(again)
-        return
-    assert digest(agent) == BEFORE[algo]
+    """Pins the bits of the builds golden.json holds; on any other, two runs agree."""
+    def run() -> str:
+        agent = agent_with_data(algo, backend)
+        assert agent.critic2 is None and agent.config.policy_delay == 1
+        run_updates(agent, 12)
+        return digest(agent)
+
+    assert_golden("td3_options_off", algo, run)
 
 
 # ------------------------------------------------------------------------------ on
