@@ -76,14 +76,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def _evaluate_all(agent, config, out: Path, name: str) -> dict[str, dict]:
     """The actor alone, the agent as it acts (when its C-Net still counts) and both
     classical references, on both helices; prints the tables, returns the logs."""
+    from uav_track.agents.pair import ACTOR_ALONE, PolicyPair
     from uav_track.control import make_reference
     from uav_track.evaluation import evaluate
-    from uav_track.training.loop import ActorAlone
 
     env = config.env.env_kwargs()
-    flyers = [(ActorAlone(agent) if agent.comp is not None else agent, f"{name} actor alone")]
-    if agent.comp is not None and agent.beta > 0:
-        flyers.append((agent, f"{name} actor + C-Net (beta {agent.beta:.2f})"))
+    pair = PolicyPair.of(agent)
+    flyers = [(policy, f"{name} actor alone" if kind == ACTOR_ALONE
+               else f"{name} actor + C-Net (beta {pair.beta:.2f})")
+              for kind, policy in pair.flights(spent_hybrid=False)]
     flyers += [(make_reference("pd", a_max=env["a_max"], dt=env["dt"]), "PD+FF reference"),
                (make_reference("pid", a_max=env["a_max"], dt=env["dt"]), "PID+FF reference")]
     logs: dict[str, dict] = {"helix": {}, "accelerating_helix": {}}

@@ -101,12 +101,13 @@ def _trained_record(spec: RunSpec, result: Any) -> RunRecord:
     config = build_config(spec)
     flights = _evaluations(result.agent, spec, config.env, config.eval_settle_time,
                            config.env.obs_mode)
-    actor_flights: Flights = {}
-    if result.agent.comp is not None:  # without a C-Net the actor alone is the agent
-        from uav_track.training.loop import ActorAlone
+    from uav_track.agents.pair import PolicyPair  # torch loads only where a run trains
 
-        actor_flights = _evaluations(ActorAlone(result.agent), spec, config.env,
-                                     config.eval_settle_time, config.env.obs_mode, "eval_actor")
+    actor_flights: Flights = {}
+    pair = PolicyPair.of(result.agent)
+    if pair.hybrid is not None:  # without a C-Net the actor alone is the agent
+        actor_flights = _evaluations(pair.actor, spec, config.env, config.eval_settle_time,
+                                     config.env.obs_mode, "eval_actor")
     train = training_summary(result.episodes, result.evals, budget=config.total_steps,
                              num_envs=config.num_envs)
     return RunRecord(spec, "ok", train=train, flights=flights, config=config.to_dict(),

@@ -18,6 +18,9 @@
 ``resume(run_dir)`` reloads ``last.pt``, cuts the CSVs back to what the checkpoint had seen
 and carries on; the result equals an uninterrupted run (except the wall-clock column). One
 process at a time owns a run folder (:class:`~uav_track.training.files.RunLock`).
+
+Everything written beside acting, stepping and updating is a callback
+(:mod:`uav_track.training.callbacks`); ``train(config, callbacks=[...])`` adds more.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import dataclasses
 import json
 import shutil
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,28 +40,28 @@ import torch
 
 from uav_track.agents import agent_from_state_dict, make_agent
 from uav_track.agents.base import ActorCriticAgent
+from uav_track.agents.pair import ActorAlone  # noqa: F401  (public here before agents.pair)
 from uav_track.atomic import atomic_path
 from uav_track.config_checks import machine_cores
-from uav_track.evaluation import evaluate
-from uav_track.progress import progress_bar
+from uav_track.training.callbacks import (  # noqa: F401  (evaluate_on_schedule: public)
+    EVAL_FIELDS,
+    METRIC_FIELDS,
+    Callback,
+    Loop,
+    LoopState,
+    builtin,
+    evaluate_on_schedule,
+    run_callbacks,
+)
 from uav_track.training.config import EnvConfig, TrainConfig
 from uav_track.training.files import (
-    CHECKPOINT_FORMAT,
     RunLock,
-    append_csv,
-    atomic_torch_save,
     check_replaceable,
     load_checkpoint,
     read_csv,
     truncate_csv,
 )
 
-METRIC_FIELDS = ("episode", "reward", "steps", "ms_per_step", "total_steps", "success",
-                 "final_distance", "mean_distance", "beta", "noise_sigma")
-_EVAL_METRICS = ("pos_err_mean", "pos_err_rms", "pos_err_max", "pos_err_mean_x",
-                 "pos_err_mean_y", "pos_err_mean_z", "vel_err_mean", "frac_within_r",
-                 "completed")
-EVAL_FIELDS = ("step", *_EVAL_METRICS, *(f"actor_{k}" for k in _EVAL_METRICS))
 # Columns that depend on the machine, not the seed; excluded when comparing runs.
 WALL_CLOCK_FIELDS = ("ms_per_step",)
 
@@ -127,43 +130,6 @@ def load_agent(checkpoint_path: str | Path) -> ActorCriticAgent:
     return load_run(checkpoint_path).agent
 
 
-@dataclass
-class _LoopState:
-    step: int = 0
-    episode: int = 0
-    n_evals: int = 0
-    next_eval: int = 0
-    next_checkpoint: int = 0
-
-
-def evaluate_on_schedule(agent: ActorCriticAgent, config: TrainConfig,
-                         step: int) -> dict[str, Any]:
-    """One row of eval_metrics.csv: the deterministic policy on ``config.eval_trajectory``,
-    as the agent flies it and as its actor alone does (``actor_*``)."""
-    row: dict[str, Any] = {"step": step}
-    flights = [("", agent)]
-    flights.append(("actor_", ActorAlone(agent) if agent.comp is not None else None))
-    for prefix, policy in flights:
-        if policy is None:  # no C-Net: the actor alone is the agent
-            row.update({f"{prefix}{k}": row[k] for k in _EVAL_METRICS})
-            continue
-        res = evaluate(policy, trajectory=config.eval_trajectory, seed=config.eval_seed,
-                       settle_time=config.eval_settle_time, **config.env.env_kwargs())
-        row.update({f"{prefix}{k}": res.metrics[k] for k in _EVAL_METRICS if k in res.metrics})
-        row[f"{prefix}completed"] = int(bool(res.metrics.get("completed", True)))
-    return row
-
-
-class ActorAlone:
-    """An agent's actor without the C-Net (beta = 0): the learned policy alone."""
-
-    def __init__(self, agent: ActorCriticAgent) -> None:
-        self.agent, self.obs_mode = agent, agent.config.obs_mode
-
-    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
-        return self.agent.act(obs, explore=False, compensate=False)
-
-
 def make_env(config: TrainConfig) -> Any:
     """The training env, a TrackingVectorEnv of ``config.num_envs``."""
     return config.make_env()
@@ -215,14 +181,15 @@ def _final(info: dict[str, Any], key: str) -> np.ndarray:
 
 
 def train(config: TrainConfig, stop_after: int | None = None, *,
-          lock: RunLock | None = None) -> TrainResult:
+          lock: RunLock | None = None, callbacks: Sequence[Callback] = ()) -> TrainResult:
     """Run ``config`` from scratch in ``config.run_dir`` (its old metrics are replaced).
 
     ``stop_after`` stops after that many env steps as if the process had been killed (no
     final checkpoint): for time-sliced jobs and the resume tests. ``lock``: the folder's
     :class:`RunLock`, already held by the caller (a grid run that decided under it whether to
     resume), so that no other writer can take the folder in between; by default train takes
-    and releases its own.
+    and releases its own. ``callbacks`` run after the built-in ones
+    (:mod:`uav_track.training.callbacks`).
     """
     run_dir = Path(config.run_dir)
     env = make_env(config)  # bad env values fail here, before any file is touched
@@ -238,7 +205,8 @@ def train(config: TrainConfig, stop_after: int | None = None, *,
                 tmp.write_text(json.dumps(config.to_dict(), indent=2) + "\n")
         except OSError as e:
             raise OSError(f"cannot write the run folder {run_dir}: {e.strerror or e}") from e
-        return _run(config, run_dir, env, checkpoint=None, stop_after=stop_after)
+        return _run(config, run_dir, env, checkpoint=None, stop_after=stop_after,
+                    callbacks=callbacks)
 
 
 @contextlib.contextmanager
@@ -293,17 +261,18 @@ def config_differences(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -
 
 
 def resume(run_dir: str | Path, stop_after: int | None = None, *,
-           lock: RunLock | None = None) -> TrainResult:
+           lock: RunLock | None = None, callbacks: Sequence[Callback] = ()) -> TrainResult:
     """Continue the run in ``run_dir`` from ``checkpoints/last.pt`` to its total_steps.
 
     A run killed before its first checkpoint starts again from scratch (same seed, same
     numbers). A config.json edited since the checkpoint is refused, naming the fields.
-    ``lock`` as for :func:`train`.
+    ``lock`` and ``callbacks`` as for :func:`train` (a callback with state of its own
+    restores it itself).
     """
     run_dir = Path(run_dir)
     config = read_run_config(run_dir)
     if not (run_dir / "checkpoints" / "last.pt").exists():
-        return train(config, stop_after=stop_after, lock=lock)
+        return train(config, stop_after=stop_after, lock=lock, callbacks=callbacks)
     with _holding(run_dir, lock):
         checkpoint = load_checkpoint(run_dir)
         saved = checkpoint["config"]
@@ -316,137 +285,81 @@ def resume(run_dir: str | Path, stop_after: int | None = None, *,
             raise ValueError(f"{run_dir / 'config.json'} differs from the run's checkpoint in "
                              f"{', '.join(changed)}; a run resumes with the config it started "
                              "with (start a new run for new settings)")
-        return _run(config, run_dir, make_env(config), checkpoint, stop_after=stop_after)
+        return _run(config, run_dir, make_env(config), checkpoint, stop_after=stop_after,
+                    callbacks=callbacks)
 
 
 def _start(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
-           checkpoint: dict[str, Any] | None) -> _LoopState:
+           checkpoint: dict[str, Any] | None) -> LoopState:
     """The loop's counters: fresh, or the checkpoint's (agent loaded, CSVs cut back to it)."""
     if checkpoint is None:
-        return _LoopState(next_eval=config.eval_every or config.total_steps,
-                          next_checkpoint=config.checkpoint_every or config.total_steps)
+        return LoopState(next_eval=config.eval_every or config.total_steps,
+                         next_checkpoint=config.checkpoint_every or config.total_steps)
     with _named_damage(run_dir / "checkpoints" / "last.pt", "agent"):
         agent.load_state_dict(checkpoint["agent"])
-    ls = _LoopState(**checkpoint["loop"])
+    ls = LoopState(**checkpoint["loop"])
     truncate_csv(run_dir / "metrics.csv", METRIC_FIELDS, ls.episode, "episode")
     truncate_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS, ls.n_evals, "step")
     return ls
 
 
-class _Scalars:
-    """The CSV rows again as TensorBoard scalars (``run_dir/tensorboard``), when the
-    tensorboard package is there; a resumed run purges the events past its checkpoint."""
-
-    def __init__(self, config: TrainConfig, run_dir: Path, step: int) -> None:
-        self.writer = None
-        if not config.tensorboard:
-            return
-        try:
-            from torch.utils.tensorboard import SummaryWriter
-        except ImportError:  # the optional extra is not installed
-            return
-        self.writer = SummaryWriter(str(run_dir / "tensorboard"),
-                                    purge_step=step if step > 0 else None)
-
-    def add(self, prefix: str, row: dict[str, Any], step: int) -> None:
-        if self.writer is not None:
-            for key, value in row.items():
-                if key not in ("episode", "step", "total_steps"):
-                    self.writer.add_scalar(f"{prefix}/{key}", float(value), step)
-
-    def close(self) -> None:
-        if self.writer is not None:
-            self.writer.close()
-
-
-def _log_eval(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
-              ls: _LoopState, scalars: _Scalars) -> float:
-    """Append one evaluation row; returns its wall time (kept out of ms_per_step)."""
-    t0 = time.perf_counter()
-    row = evaluate_on_schedule(agent, config, ls.step)
-    append_csv(run_dir / "eval_metrics.csv", EVAL_FIELDS, row)
-    scalars.add("eval", row, ls.step)
-    ls.n_evals += 1
-    return time.perf_counter() - t0
-
-
 def _run(config: TrainConfig, run_dir: Path, env: Any, checkpoint: dict[str, Any] | None,
-         stop_after: int | None = None) -> TrainResult:
+         stop_after: int | None = None, callbacks: Sequence[Callback] = ()) -> TrainResult:
     torch.set_num_threads(config.torch_threads)
     n = config.num_envs
     agent = make_training_agent(config, env)
-    ls = _start(config, run_dir, agent, checkpoint)
-    ep_reward, ep_steps, ep_dist = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
+    state = _start(config, run_dir, agent, checkpoint)
     if checkpoint is None:
         obs, _ = env.reset(seed=config.seed)
+        sums = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
     else:
         if checkpoint["complete"]:
             return _result(run_dir, agent)
         with _named_damage(run_dir / "checkpoints" / "last.pt", "env"):
             env.load_state_dict(checkpoint["env"])
         obs = checkpoint["obs"].copy()
-        ep_reward, ep_steps, ep_dist = (checkpoint[k].copy() for k in
-                                        ("ep_reward", "ep_steps", "ep_dist"))
-
-    def save(complete: bool) -> float:
-        t_save = time.perf_counter()
-        atomic_torch_save({
-            "format": CHECKPOINT_FORMAT, "config": config.to_dict(),
-            "agent": agent.state_dict(include_buffer=True), "env": env.state_dict(),
-            "obs": obs, "ep_reward": ep_reward, "ep_steps": ep_steps, "ep_dist": ep_dist,
-            "loop": dataclasses.asdict(ls), "complete": complete,
-        }, run_dir / "checkpoints" / "last.pt")
-        return time.perf_counter() - t_save
-
-    scalars = _Scalars(config, run_dir, ls.step)
-    label = f"train {config.agent.algo}" + (f" x{n}" if n > 1 else "")
-    bar = progress_bar(config.total_steps, label, "step", disable=not config.progress,
-                       initial=ls.step)
+        sums = tuple(checkpoint[k].copy() for k in ("ep_reward", "ep_steps", "ep_dist"))
+    loop = Loop(config, run_dir, agent, env, state, obs, *sums,
+                callbacks=[*builtin(config), *callbacks])
+    run_callbacks(loop, "on_start")
     t_start = np.full(n, time.perf_counter())  # wall clock at each env's episode start
     end = config.total_steps if stop_after is None else min(config.total_steps, stop_after)
-    while ls.step < end:
-        obs, reward, terminated, truncated, info = train_step(agent, env, obs)
-        ls.step += n
-        ep_reward += reward
-        ep_steps += 1
+    go_on = True
+    while state.step < end and go_on:
+        obs, reward, terminated, truncated, info = train_step(agent, env, loop.obs)
+        loop.obs, loop.reward, loop.terminated, loop.truncated, loop.info = (
+            obs, reward, terminated, truncated, info)
+        state.step += n
+        loop.ep_reward += reward
+        loop.ep_steps += 1
         distance = _final(info, "distance")
-        ep_dist += distance
-        bar.update(n)
-        done = np.flatnonzero(terminated | truncated)
+        loop.ep_dist += distance
+        loop.done = done = np.flatnonzero(terminated | truncated)
         now = time.perf_counter()
+        spent = 0.0
         if len(done):
             success, failure = _final(info, "success"), _final(info, "failure")
-        for i in done:
-            ls.episode += 1
-            row = {
-                # n env steps pass per vector step: wall per env step is elapsed / (steps n).
-                "episode": ls.episode, "reward": ep_reward[i], "steps": int(ep_steps[i]),
-                "ms_per_step": 1e3 * (now - t_start[i]) / (ep_steps[i] * n),
-                "total_steps": ls.step,
-                "success": int(bool(success[i]) and failure[i] is None),
-                "final_distance": distance[i], "mean_distance": ep_dist[i] / ep_steps[i],
-                "beta": agent.beta, "noise_sigma": agent.noise.sigma,
-            }
-            append_csv(run_dir / "metrics.csv", METRIC_FIELDS, row)
-            scalars.add("train", row, ls.step)
-        if len(done):
-            bar.set_postfix(ep=ls.episode, R=f"{ep_reward[done[-1]]:.1f}",
-                            d=f"{distance[done[-1]]:.2f}")
-            ep_reward[done], ep_steps[done], ep_dist[done], t_start[done] = 0.0, 0, 0.0, now
+            for i in done:
+                state.episode += 1
+                steps = loop.ep_steps[i]
+                row = {
+                    # n env steps pass per vector step: wall per env step is elapsed/(steps n).
+                    "episode": state.episode, "reward": loop.ep_reward[i], "steps": int(steps),
+                    "ms_per_step": 1e3 * (now - t_start[i]) / (steps * n),
+                    "total_steps": state.step,
+                    "success": int(bool(success[i]) and failure[i] is None),
+                    "final_distance": distance[i], "mean_distance": loop.ep_dist[i] / steps,
+                    "beta": agent.beta, "noise_sigma": agent.noise.sigma,
+                }
+                t0 = time.perf_counter()
+                loop.log("train", row)
+                spent += time.perf_counter() - t0
+            loop.ep_reward[done], loop.ep_steps[done], loop.ep_dist[done] = 0.0, 0, 0.0
+            t_start[done] = now
             agent.episode_start(done)
-        if ls.step >= ls.next_eval and ls.step < config.total_steps:
-            while ls.next_eval <= ls.step:
-                ls.next_eval += config.eval_every or config.total_steps
-            t_start += _log_eval(config, run_dir, agent, ls, scalars)  # ms_per_step: training
-        if ls.step >= ls.next_checkpoint and ls.step < config.total_steps:
-            while ls.next_checkpoint <= ls.step:
-                ls.next_checkpoint += config.checkpoint_every or config.total_steps
-            t_start += save(complete=False)  # not training time either
-    bar.close()
-    if ls.step >= config.total_steps:
-        _log_eval(config, run_dir, agent, ls, scalars)
-        save(complete=True)
-    scalars.close()
+        took, go_on = run_callbacks(loop, "on_step")
+        t_start += spent + took  # ms_per_step is training time: callbacks are left out
+    run_callbacks(loop, "on_end", state.step >= config.total_steps)
     return _result(run_dir, agent)
 
 
