@@ -1,14 +1,40 @@
-"""``uav-track demo``: the main job, resumable at every stage."""
+"""``uav-track demo``: the main job, resumable at every stage.
+
+It trains the package's best measured preset for the algorithm (:func:`default_preset`) on
+the default rung, flies the actor alone (the learned policy), the hybrid while its C-Net
+still counts, and both classical references on the paper's helices, renders the actor
+alone's helix flight and draws the paper's figures, and ends with a verdict. A rerun on a
+finished run skips what has not changed: training, and the video and figures whose inputs
+(the checkpoint, the options) are the same.
+"""
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import textwrap
 from pathlib import Path
+from typing import Any
 
 from uav_track.cli.common import CliError, format_metrics, positive_float
 from uav_track.names import ALGORITHMS, PLANTS
 
 DEMO_STEPS = 20_000
+DEMO_EVALS = 5  # helix evaluations along the run (each costs a flight or two)
+REFERENCES = ("PD+FF reference", "PID+FF reference")
+
+LEGEND = """\
+What the demo prints:
+  progress bar  ep = episodes so far, R = the last episode's return (reward summed; <= 0),
+                d = its final distance to the target (m)
+  r = 0.3 m     the paper's success radius; "time within r" is the fraction of the flight
+                spent inside it
+  settle 5 s    the first 5 s of each flight (the catch-up) are left out of the errors
+  actor alone   the learned policy: the actor without the C-Net (what every verdict judges)
+  hybrid        what CQAC/CDDPG fly while training: actor + beta x C-Net (beta decays to 0)
+  PD+FF, PID+FF classical references (feed-forward of the target's acceleration), the
+                yardsticks"""
 
 
 def add_demo_args(p: argparse.ArgumentParser) -> None:
@@ -22,9 +48,18 @@ def add_demo_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-video", action="store_true", help="skip the mp4")
 
 
+def demo_config(args: argparse.Namespace, run_dir: Path) -> Any:
+    """The demo's run: the best measured preset for ``--algo`` at the demo's budget."""
+    from uav_track import training
+
+    preset = training.default_preset(args.algo)
+    return training.default_config(
+        args.algo, preset, env={"plant": args.plant}, total_steps=args.steps, seed=args.seed,
+        eval_every=max(args.steps // DEMO_EVALS, 1), run_dir=str(run_dir))
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from uav_track import training
-    from uav_track.viz import plots
     from uav_track.viz.video import check_video_args
 
     # Every option is checked before the minutes of training.
@@ -37,10 +72,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if not args.no_video:
         check_video_args(video, args.fps)
     run_dir = out / f"train-{args.algo}"
-    config = training.default_config(args.algo, "tracking", env={"plant": args.plant},
-                                     total_steps=args.steps, seed=args.seed,
-                                     run_dir=str(run_dir))
+    config = demo_config(args, run_dir)
     name = args.algo.upper()
+    print(LEGEND + "\n")
     if (run_dir / "config.json").is_file():
         old = training.read_run_config(run_dir)
         changed = training.config_differences(config.to_dict(), old.to_dict())
@@ -50,32 +84,34 @@ def cmd_demo(args: argparse.Namespace) -> int:
         print(f"[1/4] continuing the {name} run in {run_dir} (to {args.steps} steps)")
         result = training.resume(run_dir)
     else:
-        print(f"[1/4] training {name} on the {args.plant} for {args.steps} steps")
+        print(f"[1/4] training {name} ({training.default_preset(args.algo)} preset, "
+              f"{config.num_envs} envs) on the {args.plant} for {args.steps} steps")
         result = training.train(config)
 
     print("[2/4] evaluating on the helix and the accelerating helix")
-    logs = _evaluate_all(result.agent, config, out, name)
-
+    flights = _evaluate_all(result.agent, config, out, name)
+    stamp = _stamp(run_dir, args)
+    written = {run_dir: "the training run: config.json, metrics.csv (one row per episode), "
+                        "eval_metrics.csv, checkpoints/last.pt (uav-track eval/video take it)"}
+    written[out / "eval-*"] = (f"{len(flights['metrics'])} flights (who flew, which helix, "
+                               "in the name): log.npz, log.csv, metrics.json each")
     if not args.no_video:
-        from uav_track.viz.video import record_video
-
-        print(f"[3/4] rendering the helix flight to {video}")
-        record_video(result.agent, str(video), trajectory="helix", fps=args.fps,
-                     label=f"{name} (after {args.steps} steps)", seed=args.seed,
-                     **config.env.env_kwargs())
-    print(f"[4/4] drawing the figures in {out / 'figures'}/")
-    figs = plots.training_figures({name: plots.read_metrics_csv(run_dir / "metrics.csv")})
-    figs.update(plots.tracking_figures(logs["helix"]))
-    figs.update(plots.accelerating_figures(logs["accelerating_helix"]))
-    plots.save_figures(figs, out / "figures")
-    print(f"done: {out}/ holds the run, the logs, {'' if args.no_video else 'the video, '}"
-          "and the figures")
+        _video(result.agent, video, config, args, name, stamp)
+        written[video] = "the actor alone flying the paper helix, 60 s, real time"
+    _figures(out, run_dir, flights["logs"], name, stamp)
+    written[out / "figures"] = "the paper's figures (Fig. 6-18) for this run"
+    print()
+    print(summary(flights["metrics"], f"{name} actor alone", result.agent, written))
     return 0
 
 
+def _slug(label: str) -> str:
+    return label.split(" (")[0].lower().replace(" ", "-").replace("+", "")
+
+
 def _evaluate_all(agent, config, out: Path, name: str) -> dict[str, dict]:
-    """The actor alone, the agent as it acts (when its C-Net still counts) and both
-    classical references, on both helices; prints the tables, returns the logs."""
+    """The actor alone, the hybrid (while its C-Net still counts) and both classical
+    references, on both helices; prints the tables, returns the logs and metrics."""
     from uav_track.agents.pair import ACTOR_ALONE, PolicyPair
     from uav_track.control import make_reference
     from uav_track.evaluation import evaluate
@@ -85,14 +121,104 @@ def _evaluate_all(agent, config, out: Path, name: str) -> dict[str, dict]:
     flyers = [(policy, f"{name} actor alone" if kind == ACTOR_ALONE
                else f"{name} actor + C-Net (beta {pair.beta:.2f})")
               for kind, policy in pair.flights(spent_hybrid=False)]
-    flyers += [(make_reference("pd", a_max=env["a_max"], dt=env["dt"]), "PD+FF reference"),
-               (make_reference("pid", a_max=env["a_max"], dt=env["dt"]), "PID+FF reference")]
+    flyers += [(make_reference("pd", a_max=env["a_max"], dt=env["dt"]), REFERENCES[0]),
+               (make_reference("pid", a_max=env["a_max"], dt=env["dt"]), REFERENCES[1])]
     logs: dict[str, dict] = {"helix": {}, "accelerating_helix": {}}
+    metrics: dict[tuple[str, str], dict] = {}
     for policy, label in flyers:
         for traj in logs:
             res = evaluate(policy, trajectory=traj, seed=config.seed, **env)
-            slug = label.split(" (")[0].lower().replace(" ", "-").replace("+", "")
-            res.save(out / f"eval-{slug}-{traj}")
+            res.save(out / f"eval-{_slug(label)}-{traj}")
             logs[traj][label.split(" (")[0]] = res.log
+            metrics[(label.split(" (")[0], traj)] = res.metrics
             print(format_metrics(res.metrics, f"{label} on {traj} ({env['plant']})"))
-    return logs
+    return {"logs": logs, "metrics": metrics}
+
+
+def _stamp(run_dir: Path, args: argparse.Namespace) -> str:
+    """What the video and figures are drawn from: the checkpoint's bytes and the options."""
+    h = hashlib.sha256((run_dir / "checkpoints" / "last.pt").read_bytes())
+    h.update(json.dumps({"fps": args.fps, "plant": args.plant, "seed": args.seed}).encode())
+    return h.hexdigest()
+
+
+def _unchanged(target: Path, stamp: str) -> bool:
+    marker = target.parent / f".{target.name}.inputs"
+    return target.exists() and marker.is_file() and marker.read_text() == stamp
+
+
+def _mark(target: Path, stamp: str) -> None:
+    from uav_track.atomic import atomic_path
+
+    with atomic_path(target.parent / f".{target.name}.inputs") as tmp:
+        tmp.write_text(stamp)
+
+
+def _video(agent, video: Path, config, args, name: str, stamp: str) -> None:
+    from uav_track.agents.pair import PolicyPair
+    from uav_track.viz.video import record_video
+
+    if _unchanged(video, stamp):
+        print(f"[3/4] {video} is up to date (same checkpoint and options): not rendered again")
+        return
+    print(f"[3/4] rendering the actor alone's helix flight to {video}")
+    record_video(PolicyPair.of(agent).actor, str(video), trajectory="helix", fps=args.fps,
+                 label=f"{name} actor alone (after {args.steps} steps)", seed=args.seed,
+                 **config.env.env_kwargs())
+    _mark(video, stamp)
+
+
+def _figures(out: Path, run_dir: Path, logs: dict, name: str, stamp: str) -> None:
+    from uav_track.viz import plots
+
+    folder = out / "figures"
+    if _unchanged(folder, stamp):
+        print(f"[4/4] {folder}/ is up to date (same checkpoint): not drawn again")
+        return
+    print(f"[4/4] drawing the figures in {folder}/")
+    figs = {}
+    if (run_dir / "metrics.csv").is_file():
+        figs = plots.training_figures({name: plots.read_metrics_csv(run_dir / "metrics.csv")})
+    else:  # too short a run for one whole episode in any env
+        print("      no training episode finished, so Fig. 6-9 (per episode) are left out")
+    figs.update(plots.tracking_figures(logs["helix"]))
+    figs.update(plots.accelerating_figures(logs["accelerating_helix"]))
+    plots.save_figures(figs, folder)
+    _mark(folder, stamp)
+
+
+def summary(metrics: dict[tuple[str, str], dict], learned: str, agent: Any,
+            written: dict[Path, str]) -> str:
+    """The verdict: the actor alone against both references on the paper helix (and the
+    accelerating one), beta's state, and every file written with what it holds."""
+    lines = ["Summary", "-------"]
+    if agent.comp is not None:
+        if agent.beta > 0:
+            lines.append(f"beta is {agent.beta:.2f} after {agent.steps} steps: the hybrid "
+                         "still leans on the C-Net; the verdict judges the actor alone")
+        else:
+            lines.append(f"beta reached 0 by step {agent.steps} (decay over "
+                         f"{agent.config.comp_decay_steps} steps): the agent flies its actor "
+                         "alone")
+    for traj in ("helix", "accelerating_helix"):
+        mine = metrics[(learned, traj)]
+        err = mine["pos_err_mean"]
+        where = "the paper helix" if traj == "helix" else "the accelerating helix"
+        if mine.get("failure"):
+            lines.append(f"on {where}: the actor alone's flight ended early "
+                         f"({mine['failure']}), mean error {err:.4f} m: it beats no reference")
+        else:
+            parts = []
+            for ref in REFERENCES:
+                theirs = metrics[(ref, traj)]["pos_err_mean"]
+                word = "beats" if err < theirs else "does not beat"
+                parts.append(f"{word} {ref.split()[0]} ({theirs:.4f} m)")
+            lines.append(f"on {where}: the actor alone, {err:.4f} m mean error, "
+                         + " and ".join(parts))
+        hybrid = [k for k in metrics if k[1] == traj and "C-Net" in k[0]]
+        if hybrid:
+            lines.append(f"  (the hybrid, as it trains: "
+                         f"{metrics[hybrid[0]]['pos_err_mean']:.4f} m)")
+    lines.append("files written:")
+    lines += [f"  {path}: {what}" for path, what in written.items()]
+    return "\n".join(textwrap.fill(line, 100, subsequent_indent="    ") for line in lines)

@@ -7,6 +7,7 @@ import sys
 import textwrap
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from uav_track.experiments.claims import format_verdicts
 from uav_track.experiments.grid import MAX_GRID_RUNS, MAX_STEPS
@@ -151,9 +152,20 @@ def cmd_compare(args: argparse.Namespace) -> int:
                   backend=args.backend, workers=args.workers, ray_address=args.ray_address,
                   progress=True)
     print(summary_text(res.rows))
-    print(f"{len(res.grid.executed)} runs ran, {len(res.grid.skipped)} were already finished; "
-          f"tables in {res.markdown} and {res.csv}")
+    print(f"{ran_text(res.grid)}; tables in {res.markdown} and {res.csv}")
     return _report_failures(res.grid.failed)
+
+
+def ran_text(grid: Any) -> str:
+    """What a grid call did, trained runs and untrained references counted apart:
+    "2 runs trained and 2 references flown; 0 were already finished"."""
+    trained = {s.name: s.trained for s in grid.specs}
+    runs = sum(trained[n] for n in grid.executed)
+    refs = len(grid.executed) - runs
+    done = len(grid.skipped)
+    return (f"{runs} run{'s' * (runs != 1)} trained and {refs} reference"
+            f"{'s' * (refs != 1)} flown; {done} {'was' if done == 1 else 'were'} already "
+            "finished")
 
 
 def add_reproduce_seed_args(p: argparse.ArgumentParser) -> None:
@@ -198,5 +210,5 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                     backend=args.backend, workers=args.workers, ray_address=args.ray_address,
                     preset=args.preset, docs_path=args.docs, progress=True)
     print(format_verdicts(res.verdicts))
-    print(f"wall time {res.wall_time_s:.0f} s; results in {res.docs}")
+    print(f"{ran_text(res.grid)}; wall time {res.wall_time_s:.0f} s; results in {res.docs}")
     return _report_failures(res.grid.failed)

@@ -24,6 +24,7 @@ acting, stepping and updating.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -188,6 +189,9 @@ class CSVLogger(Callback):
             append_csv(loop.run_dir / name, fields, row)
 
 
+_TENSORBOARD_MISSING_SAID = False
+
+
 class TensorBoardLogger(Callback):
     """The rows again as TensorBoard scalars (``run_dir/tensorboard``), when the tensorboard
     package is there; a resumed run purges the events past its checkpoint."""
@@ -198,7 +202,13 @@ class TensorBoardLogger(Callback):
     def on_start(self, loop: Loop) -> None:
         try:
             from torch.utils.tensorboard import SummaryWriter
-        except ImportError:  # the optional extra is not installed
+        except ImportError:  # the optional extra is not installed: said once per process
+            global _TENSORBOARD_MISSING_SAID
+            if not _TENSORBOARD_MISSING_SAID:
+                _TENSORBOARD_MISSING_SAID = True
+                print("note: no tensorboard/ is written: the tensorboard package is not "
+                      "installed (pip install 'uav-track[tensorboard]'; --set tensorboard="
+                      "false hides this)", file=sys.stderr)
             return
         step = loop.step
         self.writer = SummaryWriter(str(loop.run_dir / "tensorboard"),
