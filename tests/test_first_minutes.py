@@ -108,3 +108,14 @@ def test_the_demo_trains_the_default_preset(tmp_path, algo):
     ref = default_config(algo, default_preset(algo), env={"plant": "quadrotor"})
     assert cfg.env == ref.env and cfg.agent == ref.agent and cfg.num_envs == ref.num_envs
     assert cfg.total_steps == 30_000 and cfg.eval_every == 6_000
+
+
+def test_a_results_page_states_the_whole_preset():
+    from uav_track.experiments.reports import preset_settings_text
+
+    text = preset_settings_text("paper")
+    for field in ("task=catch", "reward=zero_inside", "obs_mode=state",
+                  "max_episode_steps=50000", "noise=ou", "noise_theta=0.15"):
+        assert field in text, field
+    assert "num_envs=16" in preset_settings_text("log_reward")
+    assert "no field over the defaults" in preset_settings_text("tracking")

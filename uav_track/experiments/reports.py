@@ -95,7 +95,8 @@ def _compare(out: Path, specs: list[RunSpec], total_steps: int, preset: str, bac
     md = out / "results.md"
     atomic.write_text(md, f"# Grid results\n\n{len(specs)} runs, {total_steps} steps each, preset "
                       f"{preset!r}; mean ± 95 % CI over seeds (t-distribution).\n\n"
-                      + results_markdown(rows) + "\n## Cross-plant evaluation\n\n"
+                      + preset_settings_text(preset) + "\n\n" + results_markdown(rows)
+                      + "\n## Cross-plant evaluation\n\n"
                       + cross_plant_markdown(grid.records))
     return CompareResult(grid, rows, md, write_results_csv(rows, out / "results.csv"), figs)
 
@@ -234,6 +235,20 @@ _CAP_NOTE = (" The paper preset has no cap shorter than its targets (60 s, 1200 
              "preset's former 1000-step cap would have cut.")
 
 
+def preset_settings_text(preset: str) -> str:
+    """Every field a preset sets over the defaults (``uav-track config --presets``), so a
+    results page states the whole recipe its numbers come from."""
+    from uav_track.training.presets import PRESET_TABLE
+
+    p = PRESET_TABLE[preset]
+    parts = [f"{group} " + ", ".join(f"{k}={v}" for k, v in fields.items())
+             for group, fields in (("env", p.env), ("agent", p.agent), ("run", p.train),
+                                   ("QAC/CQAC run", p.online)) if fields]
+    sets = "; ".join(parts) if parts else "no field over the defaults"
+    return (f"Preset `{preset}` ({p.doc}) sets: {sets}; every other field is at its default "
+            "(`uav-track config --list`), and each run's record holds its whole config.")
+
+
 def _reproduce_markdown(rows: Sequence[GroupSummary], verdicts: Sequence[ClaimVerdict],
                         grid: GridResult, figs: Mapping[str, list[Path]], docs: Path,
                         budget: int, seeds: Mapping[str, int], preset: str, backend: str,
@@ -256,6 +271,8 @@ def _reproduce_markdown(rows: Sequence[GroupSummary], verdicts: Sequence[ClaimVe
         f"- budget: {budget} env steps per run; preset `{preset}`; {_seed_counts_text(seeds)} "
         f"({len(grid.specs)} runs including the reference controllers, {n_failed} failed); "
         f"backend `{backend}`; wall time {wall:.0f} s.", 95, subsequent_indent="  ")
+    header += "\n" + textwrap.fill(preset_settings_text(preset), 95, initial_indent="- ",
+                                  subsequent_indent="  ")
     cap_note = _CAP_NOTE if preset == "paper" else ""
     return f"""# Reproduction of the paper's claims
 
