@@ -28,7 +28,7 @@ def test_spaces(obs_mode, dim):
 
 
 def test_paper_observation_layout():
-    env = TrackingEnv(task="track", obs_mode="paper")
+    env = TrackingEnv(task="track", trajectory="helix", obs_mode="paper", init_pos_std=0.0)
     obs, _ = env.reset(seed=0)
     tp, _, _ = env.target_state
     np.testing.assert_allclose(obs[0:3], env.plant.position, rtol=1e-6)
@@ -105,6 +105,7 @@ def test_reward_terms_sum_exactly(reward):
 def test_paper_reward_values():
     env = TrackingEnv(
         task="track",
+        reward="zero_inside",
         trajectory=FixedPoint(np.array([5.0, 5.0, 5.0])),
         plant_kwargs={"noise_std": 0.0},
     )
@@ -147,7 +148,8 @@ def test_catch_ends_on_success_and_track_runs_full_length():
     assert term and not trunc and info["success"] and info["failure"] is None
     assert steps < 200
 
-    env = TrackingEnv(task="track", plant_kwargs={"noise_std": 0.0})
+    env = TrackingEnv(task="track", trajectory="helix", init_pos_std=0.0, time_limit=None,
+                      plant_kwargs={"noise_std": 0.0})
     env.reset(seed=0)
     for steps in range(1, 2000):  # noqa: B007 - read after the loop
         *_, term, trunc, info = env.step(np.zeros(3))

@@ -12,6 +12,7 @@ import pytest
 import uav_track  # noqa: F401  (registers the env ids)
 from uav_track import TrackingEnv
 from uav_track.control import ReferenceController
+from uav_track.evaluation import FLIGHT_TASK
 from uav_track.plants import make_plant
 from uav_track.plants.quadrotor import (
     ACTUATORS,
@@ -362,7 +363,8 @@ def test_check_env_on_quadrotor(strict_checker, env_id):
 
 
 def test_reference_controller_tracks_the_paper_helix():
-    env = TrackingEnv(plant="quadrotor_ideal", task="track", trajectory="helix", obs_mode="error")
+    env = TrackingEnv(plant="quadrotor_ideal", trajectory="helix", obs_mode="error",
+                      **FLIGHT_TASK)  # the whole helix from its start
     controller = ReferenceController.for_env(env)
     obs, info = env.reset(seed=0)
     errors, times = [], []

@@ -111,7 +111,8 @@ def test_infos_carry_masks_and_final_infos():
 
 
 def test_track_episodes_truncate_at_1200_and_autoreset():
-    venv = TrackingVectorEnv(3, task="track", trajectory="helix", **PM)
+    venv = TrackingVectorEnv(3, task="track", trajectory="helix", obs_mode="state",
+                             time_limit=None, **PM)
     venv.reset(seed=1)
     for k in range(1, 1201):
         obs, r, term, trunc, info = venv.step(np.zeros((3, 3)))

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from uav_track.envs.config import EnvConfig
 from uav_track.task.observation import ACC_SCALE, OBS_DIMS, POS_SCALE, VEL_SCALE
 
 DEFAULT_KP = 9.0  # 1/s^2: natural frequency 3 rad/s
@@ -41,7 +42,8 @@ class ReferenceController:
 
     obs_mode = "error"
 
-    def __init__(self, a_max: float = 2.0, kp: float = DEFAULT_KP, kd: float = DEFAULT_KD) -> None:
+    def __init__(self, a_max: float = EnvConfig.a_max, kp: float = DEFAULT_KP,
+                 kd: float = DEFAULT_KD) -> None:
         for name, value in (("a_max", a_max), ("kp", kp), ("kd", kd)):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -95,8 +97,8 @@ class PIDReferenceController(ReferenceController):
 
     def __init__(
         self,
-        a_max: float = 2.0,
-        dt: float = 0.05,
+        a_max: float = EnvConfig.a_max,
+        dt: float = EnvConfig.dt,
         kp: float = DEFAULT_KP,
         kd: float = DEFAULT_KD,
         ki: float = DEFAULT_KI,
@@ -153,8 +155,10 @@ def _errors(obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return obs[..., 0:3] * POS_SCALE, obs[..., 3:6] * VEL_SCALE, obs[..., 9:12] * ACC_SCALE
 
 
-def make_reference(name: str, a_max: float = 2.0, dt: float = 0.05, **gains: Any):
-    """A classical reference by name (:data:`REFERENCES`); ``dt`` is the agent step (s)."""
+def make_reference(name: str, a_max: float = EnvConfig.a_max, dt: float = EnvConfig.dt,
+                   **gains: Any):
+    """A classical reference by name (:data:`REFERENCES`); ``dt`` is the agent step (s).
+    The defaults are the env's (EnvConfig), so a reference fits the default env."""
     if name == "pd":
         return ReferenceController(a_max=a_max, **gains)
     if name == "pid":

@@ -17,12 +17,17 @@ from typing import Any
 import numpy as np
 
 from uav_track.atomic import atomic_path, write_json
-from uav_track.envs import TrackingEnv
+from uav_track.envs import FLIGHT_FIELDS, FLIGHT_START, EnvConfig, TrackingEnv
 from uav_track.targets.trajectories import Trajectory
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
 LOG_FIELDS = ("t", "p", "v", "target_p", "target_v", "action")
+
+FLIGHT_TASK = {"task": "track", **FLIGHT_START}
+"""How a flight differs from the trained env (EnvConfig's): task "track" along the whole
+target from its start point (:data:`~uav_track.envs.config.FLIGHT_START`). ``init_pos_std``
+and ``time_limit`` may be given otherwise, the task may not."""
 
 MAX_FLIGHT_STEPS = 1_200_000
 """Most agent steps one evaluation flight may take: the paper's 60 s helix at dt = 50 us, a
@@ -59,6 +64,26 @@ def as_policy(policy: Any) -> Policy:
     raise TypeError(f"policy must be callable or have .act(obs, explore), got {type(policy)}")
 
 
+def flight_env(policy: Any, trajectory: str | Trajectory = "helix", **env_kwargs: Any
+               ) -> TrackingEnv:
+    """The env a flight of ``policy`` along ``trajectory`` flies: ``env_kwargs`` (plant, dt,
+    a_max, plant_kwargs, render options, ...) over :data:`FLIGHT_TASK`. If the policy
+    declares an ``obs_mode`` (the reference controller, an agent) it is used unless
+    ``env_kwargs`` gives one; a conflict raises ``ValueError``."""
+    declared = getattr(policy, "obs_mode", None)
+    if declared is None and hasattr(policy, "config"):
+        declared = getattr(policy.config, "obs_mode", None)
+    if declared is not None:
+        if env_kwargs.setdefault("obs_mode", declared) != declared:
+            raise ValueError(
+                f"the policy reads obs_mode={declared!r} but obs_mode={env_kwargs['obs_mode']!r} "
+                "was asked for"
+            )
+    if env_kwargs.get("task", FLIGHT_TASK["task"]) != FLIGHT_TASK["task"]:
+        raise ValueError("evaluation flies task 'track'; do not pass another task")
+    return TrackingEnv(trajectory=trajectory, **{**FLIGHT_TASK, **env_kwargs})
+
+
 def evaluate(
     policy: Any,
     *,
@@ -69,23 +94,12 @@ def evaluate(
 ) -> EvalResult:
     """Fly ``policy`` along ``trajectory`` (task "track") and return its log and metrics.
 
-    ``env_kwargs`` go to :class:`TrackingEnv` (plant, dt, a_max, plant_kwargs, ...). If the
-    policy declares an ``obs_mode`` (the reference controller, an agent) it is used unless
-    ``env_kwargs`` gives one; a conflict raises ``ValueError``.
+    The env is :func:`flight_env`'s: ``env_kwargs`` go to :class:`TrackingEnv` (plant, dt,
+    a_max, plant_kwargs, ...; what they leave out takes
+    :class:`~uav_track.envs.config.EnvConfig`'s default); the policy's declared ``obs_mode``
+    is used unless ``env_kwargs`` gives one, and a conflict raises ``ValueError``.
     """
-    declared = getattr(policy, "obs_mode", None)
-    if declared is None and hasattr(policy, "config"):
-        declared = getattr(policy.config, "obs_mode", None)
-    if declared is not None:
-        if env_kwargs.setdefault("obs_mode", declared) != declared:
-            raise ValueError(
-                f"the policy reads obs_mode={declared!r} but obs_mode={env_kwargs['obs_mode']!r} "
-                "was asked for"
-            )
-    if "task" in env_kwargs and env_kwargs["task"] != "track":
-        raise ValueError("evaluation flies task 'track'; do not pass another task")
-    env_kwargs["task"] = "track"
-    env = TrackingEnv(trajectory=trajectory, **env_kwargs)
+    env = flight_env(policy, trajectory, **env_kwargs)
     act = as_policy(policy)
 
     try:
@@ -133,14 +147,12 @@ def evaluate(
     metrics["completed"] = failure is None
     meta = {
         "trajectory": trajectory if isinstance(trajectory, str) else repr(trajectory),
-        "plant": env.plant_name,
-        "obs_mode": env.obs_mode,
-        "dt": env.dt,
-        "a_max": env.a_max,
+        # The env flown: the fields that define a trained policy's env.
+        **{name: getattr(env, "plant_name" if name == "plant" else name)
+           for name in FLIGHT_FIELDS},
         "seed": seed,
         "settle_time": settle_time,
         "measured_from": measured_from(log["t"], settle_time),
-        "plant_kwargs": env.plant_kwargs,
     }
     env.close()
     return EvalResult(log, metrics, meta)
@@ -169,7 +181,8 @@ def measured_from(t: np.ndarray, settle_time: float) -> float:
 
 
 def tracking_metrics(
-    log: dict[str, np.ndarray], settle_time: float = 5.0, success_radius: float = 0.3
+    log: dict[str, np.ndarray], settle_time: float = 5.0,
+    success_radius: float = EnvConfig.success_radius,
 ) -> dict[str, Any]:
     """Position and velocity error statistics over ``t >= settle_time`` (m, m/s); a flight
     that ended (left the box) before ``settle_time`` is measured over all of it

@@ -14,6 +14,7 @@ from types import SimpleNamespace
 from typing import Any
 
 from uav_track.config_checks import check_field_types, check_known_fields
+from uav_track.envs.config import EnvConfig
 from uav_track.names import OBS_MODES, canonical
 from uav_track.task.observation import OBS_DIMS
 
@@ -50,10 +51,11 @@ class AgentConfig:
 
     algo: str = "cddpg"
     """Algorithm: "qac", "ddpg", "cqac" (QAC + C-Net) or "cddpg" (DDPG + C-Net)."""
-    obs_mode: str = "error"
+    obs_mode: str = EnvConfig.obs_mode
     """Observation layout the agent is fed ("state" 9-D, "error" 12-D or "error_integral"
     15-D); checked against the observation space and used by the C-Net's target
-    (``uav_track.task.observation``)."""
+    (``uav_track.task.observation``). Default: the env's (EnvConfig.obs_mode); in a
+    TrainConfig it must equal env.obs_mode."""
     obs_norm: str = "none"
     """Input scaling: "box" maps the finite bounds of the observation space to [-1, 1];
     "none" (default) feeds it raw: TrackingEnv's bounds are loose safety limits, so "box"

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from uav_track.envs.config import EnvConfig
 from uav_track.names import PLANTS
 
 METRIC_ROWS = (
@@ -70,12 +71,15 @@ def format_metrics(metrics: dict, title: str) -> str:
 def add_env_options(p: argparse.ArgumentParser) -> None:
     """The env options of ``eval`` and ``video``: for a checkpoint they default to the run's
     own and may only differ from it with --override."""
+    # A reference flies the env's defaults (EnvConfig's).
     p.add_argument("--plant", default=None, choices=PLANTS,
-                   help="plant (default: the run's; point_mass for a reference)")
+                   help=f"plant (default: the run's; {EnvConfig.plant} for a reference)")
     p.add_argument("--a-max", type=positive_float, default=None,
-                   help="action scale in m/s^2 (default: the run's; 2 for a reference)")
+                   help=f"action scale in m/s^2 (default: the run's; {EnvConfig.a_max:g} for "
+                        "a reference)")
     p.add_argument("--dt", type=positive_float, default=None,
-                   help="agent step in s (default: the run's; 0.05 for a reference)")
+                   help=f"agent step in s (default: the run's; {EnvConfig.dt:g} for a "
+                        "reference)")
     p.add_argument("--noise-std", type=float, default=None,
                    help="point-mass process noise in m/s^2 (default: the run's, or the plant's)")
     p.add_argument("--reference", default="pd", choices=("pd", "pid"),
@@ -118,11 +122,12 @@ def resolve_flight(args: argparse.Namespace) -> Flight:
     asked = {"plant": args.plant, "a_max": args.a_max, "dt": args.dt,
              "noise_std": args.noise_std}
     if args.policy == "reference":
-        from uav_track.control import make_reference
+        from uav_track.control import ReferenceController, make_reference
 
-        env = {"plant": args.plant or "point_mass", "a_max": args.a_max or 2.0,
-               "dt": args.dt or 0.05, "obs_mode": "error", "success_radius": 0.3,
-               "plant_kwargs": {} if args.noise_std is None else {"noise_std": args.noise_std}}
+        given = {k: v for k, v in asked.items() if v is not None and k != "noise_std"}
+        env = EnvConfig(**given, obs_mode=ReferenceController.obs_mode).env_kwargs()
+        if args.noise_std is not None:
+            env["plant_kwargs"] = {"noise_std": args.noise_std}
         policy = make_reference(args.reference, a_max=env["a_max"], dt=env["dt"])
         return Flight(policy, f"reference-{args.reference}", env)
     path = Path(args.policy)

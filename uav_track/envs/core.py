@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import seeding
 
+from uav_track.envs.config import DEFAULT_FAILURE_GAMMA, EnvConfig
 from uav_track.envs.plant_batch import make_plant_batch
 from uav_track.envs.sizes import check_env_sizes
 from uav_track.names import check_name
@@ -32,21 +33,20 @@ from uav_track.task import (
 )
 from uav_track.task.observation import INTEGRAL_LIMIT, OBS_DIMS
 
+# trajectory=None: the task's own target (the 0.1 default the v0 ids keep).
 DEFAULT_TRAJECTORY = {"catch": "random_helix", "track": "helix"}
-# The failure term is the return of staying at the failure's distance forever at this
-# discount: leaving never pays an agent whose own discount is at most it. 0.95 is the
-# project's agents' discount, so theirs and an outside agent's term are one. At 0.99, SB3's
-# default, leaving never pays SB3's agents either, but the five-times-larger term costs SAC
-# most of its accuracy and keeps TD3 inside only a little more often (docs/learning.md, rows
-# sb3_*_g99; chosen on tuning seeds 0-1), so it is an option, not the default.
-DEFAULT_FAILURE_GAMMA = 0.95
+# time_limit's default: the same limit as max_episode_steps, for every task (EnvConfig's
+# episodes); None leaves a "track" episode its whole target.
+SAME_AS_MAX_STEPS = "max_episode_steps"
+_D = EnvConfig  # its class attributes are the field defaults
 
 
 def _positive_int_or_none(name: str, value: Any) -> int | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive integer or None, got {value!r}")
+        raise ValueError(f"{name} must be a positive integer or None (or "
+                         f"{SAME_AS_MAX_STEPS!r}, the default), got {value!r}")
     return int(value)
 
 
@@ -78,25 +78,27 @@ class TrackingCore:
     """N tracking envs' arrays and the step that advances them all.
 
     Arguments are :class:`~uav_track.envs.TrackingEnv`'s (validated here, once) plus
-    ``num_envs`` and ``batched`` (False keeps real Plant objects even for the point mass).
+    ``num_envs`` and ``batched`` (False keeps real Plant objects even for the point mass);
+    their defaults are :class:`~uav_track.envs.config.EnvConfig`'s, so a core built with
+    only a plant is the env a default run on that plant trains on.
     """
 
     def __init__(
         self,
         num_envs: int = 1,
-        plant: str = "point_mass",
-        task: str = "catch",
-        trajectory: str | Trajectory | None = None,
-        obs_mode: str = "state",
-        reward: str = "zero_inside",
-        dt: float = 0.05,
-        a_max: float = 2.0,
-        success_radius: float = 0.3,
-        max_episode_steps: int = 1000,
-        catch_distance: tuple[float, float] = (1.0, 4.0),
-        init_pos_std: float = 0.0,
+        plant: str = _D.plant,
+        task: str = _D.task,
+        trajectory: str | Trajectory | None = _D.trajectory,
+        obs_mode: str = _D.obs_mode,
+        reward: str = _D.reward,
+        dt: float = _D.dt,
+        a_max: float = _D.a_max,
+        success_radius: float = _D.success_radius,
+        max_episode_steps: int = _D.max_episode_steps,
+        catch_distance: tuple[float, float] = _D.catch_distance,
+        init_pos_std: float = _D.init_pos_std,
         plant_kwargs: dict[str, Any] | None = None,
-        time_limit: int | None = None,
+        time_limit: int | str | None = SAME_AS_MAX_STEPS,
         failure_penalty_gamma: float | None = DEFAULT_FAILURE_GAMMA,
         batched: bool = True,
     ) -> None:
@@ -153,6 +155,8 @@ class TrackingCore:
         self.catch_distance = (lo, hi)
         self.init_pos_std = float(init_pos_std)
         self.plant_kwargs = dict(plant_kwargs or {})
+        if isinstance(time_limit, str) and time_limit == SAME_AS_MAX_STEPS:
+            time_limit = self.max_episode_steps
         self.time_limit = _positive_int_or_none("time_limit", time_limit)
         self.failure_penalty_gamma = (None if failure_penalty_gamma is None
                                       else float(failure_penalty_gamma))

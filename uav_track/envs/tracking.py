@@ -27,12 +27,18 @@ class TrackingEnv(gym.Env):
     rigid-body quadrotor whose attitude loop realises the command) moves the UAV; the target
     moves along an analytic trajectory. The env is the only place that knows both.
 
+    Every argument defaults to :class:`~uav_track.envs.config.EnvConfig`'s field, so
+    ``TrackingEnv(plant=p)`` (and ``gym.make`` of p's v1 id) is the env a default run on p
+    trains on: task "track" on random helices, error observations, the "dense" reward,
+    400-step episodes, the failure term at 0.95. ``obs_mode="state"``, ``task="catch"`` and
+    ``reward="zero_inside"`` give the paper's MDP (the v0 ids keep 0.1's defaults).
+
     ## Action Space
     ``Box(-1, 1, (3,), float32)``: commanded acceleration along x, y, z divided by ``a_max``
     (m/s^2). Out-of-range actions are clipped; NaN, inf or a wrong shape raise ``ValueError``.
 
     ## Observation Space
-    ``obs_mode="state"`` (9-D, the paper's state):
+    ``obs_mode="state"`` (9-D, the paper's state; ``obs_mode="paper"`` in 0.1):
 
     | index | quantity                 | unit |
     |-------|--------------------------|------|
@@ -40,7 +46,7 @@ class TrackingEnv(gym.Env):
     | 3-5   | UAV velocity v           | m/s  |
     | 6-8   | target position p*       | m    |
 
-    ``obs_mode="error"`` (12-D, see :mod:`uav_track.task.observation`):
+    ``obs_mode="error"`` (12-D, the default, see :mod:`uav_track.task.observation`):
 
     | index | quantity                 | unit  |
     |-------|--------------------------|-------|
@@ -60,7 +66,8 @@ class TrackingEnv(gym.Env):
 
     ## Rewards
     ``reward="zero_inside"`` (the paper's): 0 while the distance d = |p* - p| < r, else -d (m).
-    ``reward="dense"``: -d - 0.1 |v* - v| - 0.01 |action|^2, so accuracy keeps paying inside
+    ``reward="dense"`` (the default): -d - 0.1 |v* - v| - 0.01 |action|^2, so accuracy keeps
+    paying inside
     r and the velocity is matched. ``reward="precise"``: "dense" - 0.05 log(1 + d / 0.02 m),
     whose slope at d = 0 is 3.5x the distance term's alone. ``reward="log"``: "dense" with
     -log(1 + d / 0.05 m) in place of -d, so centimetres span as much return as metres.
@@ -74,15 +81,17 @@ class TrackingEnv(gym.Env):
     ## Starting State
     ``task="catch"``: the UAV starts at rest 1-4 m (``catch_distance``) from the target's
     start, at a random direction, inside the box. ``task="track"``: the UAV starts at rest at
-    the trajectory's start, plus Gaussian noise of ``init_pos_std`` m per axis.
+    the trajectory's start, plus Gaussian noise of ``init_pos_std`` m per axis (default 0.5;
+    an evaluation flight starts on the path).
 
     ## Episode End
     Terminated: the UAV leaves the box [0, 10]^3 m (``info["failure"] = "out_of_bounds"``),
     the plant reports a fault (``info["failure"]`` names it), or, for ``task="catch"`` only,
     the UAV comes within r of the target (success: the paper's training episode, so steps per
-    episode measure learning speed). Truncated: after ``max_episode_steps`` for "catch"
-    (default 1000, i.e. 50 s) or at the end of the trajectory for "track" (1200 steps for the
-    60 s helix).
+    episode measure learning speed). Truncated: after ``time_limit`` steps (default
+    ``max_episode_steps``, 400, i.e. 20 s) for either task, or at the end of the trajectory
+    (1200 steps for the 60 s helix); with ``time_limit=None`` a "catch" episode is cut at
+    ``max_episode_steps`` and a "track" one flies its whole trajectory.
 
     ## Info
     ``time`` (s), ``error`` = p* - p (m, (3,)), ``distance`` (m), ``velocity_error`` (m/s,
@@ -95,20 +104,23 @@ class TrackingEnv(gym.Env):
     - ``plant``: a rung of the plant ladder, :data:`uav_track.names.PLANTS`: "point_mass",
       "quadrotor_ideal" (ideal rigid body), "quadrotor" (the credible airframe) or
       "quadrotor_mismatch" (per-episode model mismatch).
-    - ``task``: "catch" or "track".
+    - ``task``: "catch" or "track" (default).
     - ``trajectory``: a name from :data:`uav_track.targets.trajectories.TRAJECTORIES` or a
-      :class:`Trajectory`; default "random_helix" for catch, "helix" for track.
-    - ``obs_mode``: "state", "error" or "error_integral". ``reward``: "zero_inside",
-      "dense", "precise" or "log". (The 0.1
-      spellings "paper" are accepted for one release.)
+      :class:`Trajectory`; default "random_helix"; None: the task's own, "random_helix" for
+      catch, the paper's "helix" for track.
+    - ``obs_mode``: "state", "error" (default) or "error_integral". ``reward``:
+      "zero_inside", "dense" (default), "precise" or "log". (The 0.1 spellings "paper" are
+      accepted for one release.)
     - ``dt``: agent step (s, default 0.05), smaller than the trajectory's duration (reset
       refuses a target it cannot fly one whole step of). ``a_max``: action scale (m/s^2,
       default 2).
-    - ``success_radius``: r (m, default 0.3). ``max_episode_steps``: catch time limit.
+    - ``success_radius``: r (m, default 0.3). ``max_episode_steps``: catch time limit
+      (default 400).
     - ``catch_distance``: (min, max) start distance for catch (m). ``init_pos_std`` (m).
     - ``plant_kwargs``: passed to the plant (e.g. ``noise_std`` in m/s^2 for the point mass).
     - ``time_limit``: steps after which every episode is truncated, "track" included (like
-      gymnasium's ``TimeLimit``); None: the task's own limit only.
+      gymnasium's ``TimeLimit``); default "max_episode_steps" (the same limit); None: the
+      task's own limit only.
     - ``failure_penalty_gamma``: the discount of the failure term (default 0.95, the
       project's agents' ``gamma``, which its training loop passes); leaving never pays a
       learner whose discount is at most it (0.99 covers Stable-Baselines3's defaults, at a
@@ -126,8 +138,10 @@ class TrackingEnv(gym.Env):
 
     ## Version History
     - v1: the failure term is part of the reward (on by default); the plant ladder; reset
-      info carries ``plant_params``.
-    - v0: initial release (no failure term; still registered).
+      info carries ``plant_params``. Since 0.3 its defaults are the training env's
+      (EnvConfig's: "track", "error", "dense", 400-step episodes; before: "catch", the
+      9-D state, the paper's reward, 1000-step catch episodes).
+    - v0: initial release (no failure term, 0.1's defaults; still registered).
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}

@@ -1,5 +1,6 @@
-"""The run's configuration: how the env is built (EnvConfig), the whole run (TrainConfig),
-the presets and :func:`default_config`."""
+"""The run's configuration: the whole run (TrainConfig), the presets and
+:func:`default_config`; how the env is built is :class:`~uav_track.envs.config.EnvConfig`
+(re-exported here), the home of every env default."""
 
 from __future__ import annotations
 
@@ -17,98 +18,13 @@ from uav_track.config_checks import (
     machine_cores,
     machine_memory,
 )
-from uav_track.envs.core import DEFAULT_FAILURE_GAMMA, episode_horizon
+from uav_track.envs.config import EnvConfig
+from uav_track.envs.core import episode_horizon
 from uav_track.envs.sizes import check_env_sizes
 from uav_track.evaluation import check_flight
-from uav_track.names import OBS_MODES, PLANTS, REWARDS, TASKS, canonical, check_name
+from uav_track.names import check_name
 from uav_track.targets.trajectories import TRAJECTORIES, make_trajectory
 from uav_track.training.presets import PRESET_TABLE, preset_env
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """How the training env is built (keyword arguments of TrackingEnv)."""
-
-    plant: str = "point_mass"
-    """Plant: a rung of the ladder (uav_track.names.PLANTS): "point_mass" (the paper's Eq. 1),
-    "quadrotor_ideal", "quadrotor" (the credible airframe) or "quadrotor_mismatch"."""
-    task: str = "track"
-    """"catch" (the paper's training episode, ends on success) or "track" (fly a path)."""
-    trajectory: str = "random_helix"
-    """Training target trajectory name (uav_track.targets.trajectories.TRAJECTORIES)."""
-    obs_mode: str = "error"
-    """Observation layout "state" (p, v, p*) or "error" (p*-p, v*-v, v*, a*)."""
-    reward: str = "dense"
-    """Reward: "zero_inside" (the paper's: 0 inside r, else -distance) or "dense"
-    (-distance - ...)."""
-    dt: float = 0.05
-    """Agent step (s)."""
-    a_max: float = 2.0
-    """Action scale (m/s^2 per unit of normalised action)."""
-    success_radius: float = 0.3
-    """Tracking accuracy r (m)."""
-    max_episode_steps: int = 400
-    """Episode time limit in steps (a truncation, so the critic still bootstraps)."""
-    init_pos_std: float = 0.5
-    """Task "track": std of the start offset from the trajectory (m per axis)."""
-    catch_distance: tuple[float, float] = (1.0, 4.0)
-    """Task "catch": range of start distances from the target (m)."""
-    plant_kwargs: dict[str, Any] = field(default_factory=dict)
-    """Extra plant arguments (e.g. {"noise_std": 0.05} for the point mass)."""
-
-    def __post_init__(self) -> None:
-        check_field_types(self)
-        for name in ("obs_mode", "reward"):  # the 0.1 spellings
-            object.__setattr__(self, name, canonical(name, getattr(self, name)))
-        for name, options in (("plant", PLANTS), ("task", TASKS), ("obs_mode", OBS_MODES),
-                              ("reward", REWARDS), ("trajectory", tuple(TRAJECTORIES))):
-            if getattr(self, name) not in options:
-                raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r}; choose one of "
-                                 f"{', '.join(options)}")
-        if self.max_episode_steps < 1:
-            raise ValueError("EnvConfig.max_episode_steps must be >= 1, got "
-                             f"{self.max_episode_steps!r}")
-        lo_hi = self.catch_distance
-        if len(lo_hi) != 2 or not 0 < lo_hi[0] <= lo_hi[1]:
-            raise ValueError(f"EnvConfig.catch_distance must be (low, high) with 0 < low <= "
-                             f"high, got {lo_hi!r}")
-
-    def make(self, num_envs: int = 1, failure_penalty_gamma: float | None = None) -> Any:
-        """The training env: a TrackingVectorEnv of ``num_envs`` (one env is a vector of one)
-        whose episodes are cut at ``max_episode_steps``, "track" included, for more varied
-        starts per env step."""
-        from uav_track.envs import TrackingVectorEnv
-
-        return TrackingVectorEnv(num_envs, time_limit=self.max_episode_steps,
-                                 failure_penalty_gamma=failure_penalty_gamma, **self._env_args())
-
-    def make_single(self, failure_penalty_gamma: float | None = DEFAULT_FAILURE_GAMMA) -> Any:
-        """One :class:`~uav_track.envs.TrackingEnv` like :meth:`make`'s envs (a gymnasium.Env
-        for outside agents such as Stable-Baselines3)."""
-        from uav_track.envs import TrackingEnv
-
-        return TrackingEnv(time_limit=self.max_episode_steps,
-                           failure_penalty_gamma=failure_penalty_gamma, **self._env_args())
-
-    def _env_args(self) -> dict[str, Any]:
-        return {**self.env_kwargs(), "task": self.task, "trajectory": self.trajectory,
-                "reward": self.reward, "max_episode_steps": self.max_episode_steps,
-                "catch_distance": tuple(self.catch_distance), "init_pos_std": self.init_pos_std}
-
-    def env_kwargs(self, plant: str | None = None) -> dict[str, Any]:
-        """What flying a policy trained here needs of the env (plant, obs_mode, dt, a_max,
-        success_radius, plant_kwargs), for :func:`uav_track.evaluation.evaluate`; with
-        ``plant`` another rung, only the plant_kwargs that rung takes."""
-        kwargs = dict(self.plant_kwargs)
-        if plant is not None and plant != self.plant:
-            from uav_track.plants import plant_arguments
-
-            takes = plant_arguments(plant)
-            kwargs = {k: v for k, v in kwargs.items() if k in takes}
-        return {"plant": plant or self.plant, "obs_mode": self.obs_mode, "dt": self.dt,
-                "a_max": self.a_max, "success_radius": self.success_radius,
-                "plant_kwargs": kwargs}
-
 
 MAX_TOTAL_STEPS = 10**9
 """Ceiling of TrainConfig.total_steps: the paper's runs take 3e4 steps, and 1e9 is already
@@ -202,7 +118,8 @@ class TrainConfig:
         if self.agent.obs_mode != self.env.obs_mode:
             raise ValueError(
                 f"agent.obs_mode={self.agent.obs_mode!r} but env.obs_mode="
-                f"{self.env.obs_mode!r}; they must match"
+                f"{self.env.obs_mode!r}; they must match (the agent reads the env's "
+                "observations: set env.obs_mode, train --obs-mode, only)"
             )
 
     def _check_eval_flight(self) -> None:
@@ -254,7 +171,7 @@ def default_config(algo: str = "cddpg", preset: str = "tracking", *,
     """A validated TrainConfig: preset ``preset``'s env, agent and loop fields
     (:mod:`uav_track.training.presets`) over the tuned agent defaults, then the overrides.
 
-    The agent's obs_mode follows the env's unless ``agent`` sets it. ``uav-track train``
+    The agent's obs_mode is the env's (one ``agent`` sets must equal it). ``uav-track train``
     without ``--preset`` uses :func:`~uav_track.training.presets.default_preset` instead of
     this function's "tracking".
     """
