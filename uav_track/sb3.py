@@ -43,16 +43,24 @@ batch 256, so 5,000 steps cost minutes on a CPU core whatever the thread count;
     small_net_threads()  # torch on one thread for this process
     model = TD3("MlpPolicy", env, policy_kwargs={"net_arch": [64, 64]}).learn(5_000)
 
+:class:`WorstCaseFailure` wraps a :class:`~uav_track.envs.TrackingEnv` so that every failure
+costs the same worst case wherever it happens (``scripts/sb3_on_env.py``'s probe of why TD3
+leaves the box).
+
 Stable-Baselines3 is an optional dependency: ``pip install 'uav-track[sb3]'``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
+
+from uav_track.targets.trajectories import WORKSPACE_HIGH, WORKSPACE_LOW
 
 try:
     from stable_baselines3.common.vec_env import VecEnv
@@ -61,7 +69,11 @@ except ImportError as e:  # pragma: no cover - exercised by tests/test_sb3.py wi
     raise ImportError("uav_track.sb3 needs Stable-Baselines3: "
                       "pip install 'uav-track[sb3]'") from e
 
-__all__ = ["SB3VecEnv", "small_net_threads"]
+__all__ = ["SB3VecEnv", "WorstCaseFailure", "small_net_threads"]
+
+BOX_DIAGONAL = math.sqrt(3 * (WORKSPACE_HIGH - WORKSPACE_LOW) ** 2)
+"""The box's diagonal (m; sqrt(300) for the 10 m box): about the largest distance from a
+target at which a plant can leave the box."""
 
 
 def small_net_threads(threads: int = 1) -> int:
@@ -153,6 +165,35 @@ class SB3VecEnv(VecEnv):
         if sorted(self._get_indices(indices)) != list(range(self.num_envs)):
             raise ValueError(f"{what}: the envs share one batched env; it acts on all of them "
                              f"(indices=None), got indices={indices!r}")
+
+
+class WorstCaseFailure(gym.Wrapper):
+    """A TrackingEnv whose failure term is the worst case on every failure step:
+    -BOX_DIAGONAL / (1 - ``gamma``), the box's diagonal as the distance forever at discount
+    ``gamma`` (about -1732 at SB3's 0.99), so leaving costs as much wherever it happens.
+
+    The env's own term (``info["reward_terms"]["failure"]``, which needs the env's failure
+    term on) is replaced, and the reward is the sum of the terms again, in the env's order,
+    so it is bit for bit the env's reward with that one term changed."""
+
+    def __init__(self, env: gym.Env, gamma: float = 0.99) -> None:
+        if not 0.0 <= gamma < 1.0:
+            raise ValueError(f"gamma must be in [0, 1), got {gamma!r}")
+        super().__init__(env)
+        self.worst = -BOX_DIAGONAL / (1.0 - gamma)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, _, terminated, truncated, info = self.env.step(action)
+        terms = info.get("reward_terms", {})
+        if "failure" not in terms:
+            raise ValueError("WorstCaseFailure replaces the env's failure term: make the env "
+                             "with it on (failure_penalty_gamma not None)")
+        terms = info["reward_terms"] = {
+            **terms, "failure": self.worst if info["failure"] is not None else 0.0}
+        reward = 0.0
+        for value in terms.values():
+            reward += value
+        return obs, reward, terminated, truncated, info
 
 
 def _one_or_all(values: list[Any], what: str) -> Any:
