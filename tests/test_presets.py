@@ -68,9 +68,10 @@ def test_config_presets_lists_them(capsys):
 
 
 def test_the_learning_report_reads_its_goal_recipes_from_the_package():
-    from test_scripts import load_script
+    from uav_track.experiments import learning as report
 
-    report = load_script("learning_report")
+    assert list(report.GOAL_RECIPES) == ["log_reward", "log_smooth1"]
+    assert report.HEADLINE == default_preset("cddpg") == default_preset("ddpg")
     for recipe in ("log_reward", "log_smooth1"):
         assert report.RECIPES[recipe] == {"preset": recipe}
         cfg = report.config_for(recipe, "quadrotor_mismatch", "cddpg", 3, 200_000)

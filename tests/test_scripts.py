@@ -104,6 +104,23 @@ def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_refere
     assert "| cddpg | 1 |" in text and "| cddpg *hybrid* | 1 |" in text
     assert "| PD + FF |" in text and "| PID + FF |" in text
     assert (doc.parent / "figures" / "learning_point_mass_log_reward.png").stat().st_size > 0
+    # The page names the preset its tables and figure come from, as the package defines it.
+    from uav_track.experiments.learning import config_for
+    from uav_track.experiments.reports import preset_settings_text
+    from uav_track.training import PRESET_TABLE
+
+    assert (f"Preset `log_reward` (`uav_track.training.presets.PRESET_TABLE`): "
+            f"{PRESET_TABLE['log_reward'].doc}.") in text  # the goals
+    assert preset_settings_text("log_reward") in text  # the section of the figure
+    # The run trained through the package's loop in a run folder of its own; the record
+    # keeps the recipe's config (the folder's config.json has the loop's fields).
+    folder = out / "runs" / "log_reward-point_mass-cddpg-3"
+    loop_config = json.loads((folder / "config.json").read_text())
+    assert (loop_config["eval_every"], loop_config["tensorboard"]) == (0, False)
+    assert loop_config["run_dir"] == str(folder)
+    assert (folder / "checkpoints" / "last.pt").exists()  # the final agent, to fly again
+    recipe = config_for("log_reward", "point_mass", "cddpg", 3, 400).to_dict()
+    assert record["config"] == json.loads(json.dumps(recipe))
     # Tuning seeds never reach the report.
     again = run("learning_report.py", "--agents", "cddpg", "--seeds", "0", "--steps", "200",
                 "--eval-every", "200", "--out", str(out), "--doc", str(doc))
@@ -150,7 +167,8 @@ def test_actor_bias_probes_bias_and_gain_per_axis(tmp_path):
 
 
 def test_learning_report_time_to_accuracy_skips_helix_flights_that_left_the_box():
-    lr = load_script("learning_report")
+    from uav_track.experiments import learning_report as lr
+
     # A flight that left the box after a few good seconds has a small error over those
     # seconds: it must not count as reaching the threshold.
     curve = [{"steps": 10, "wall_s": 1.0, "actor_helix": 0.01,
@@ -212,37 +230,60 @@ def test_compare_backends_tells_clock_differences_from_seeded_ones(tmp_path):
     assert res.returncode == 1 and "Helix composite position error (m)" in r["tables_different"]
 
 
-def test_sb3_on_env_worst_case_term_holds_only_for_its_own_runs():
-    # The probe swaps the env's failure term process-wide; a later run in the same process
-    # (another env name, another seed) must get the env's own term back.
+@pytest.mark.parametrize("reward", ["dense", "log"])
+def test_the_worst_case_wrapper_pays_what_the_replaced_term_did(monkeypatch, reward):
+    # sb3_on_env's "worst" env once swapped the env core's failure_penalty process-wide; the
+    # wrapper must give the same rewards, bit for bit, on steps that leave the box.
+    pytest.importorskip("stable_baselines3")
+    import math
+
     import numpy as np
 
-    from uav_track.envs import TrackingEnv
+    from uav_track.envs import TrackingEnv, core
+    from uav_track.sb3 import WorstCaseFailure
 
-    mod = load_script("sb3_on_env")
+    worst = -math.sqrt(300.0) / (1.0 - 0.99)
+    kinds = {"reward": reward, "task": "track", "obs_mode": "error"}  # the helix starts 1 m up
 
-    def failure_term_of_a_drop() -> tuple[float, float]:
-        env = TrackingEnv(task="track", obs_mode="error")  # the helix starts 1 m up
-        env.reset(seed=0)
-        for _ in range(200):
-            _, _, terminated, _, info = env.step(np.array([0.0, 0.0, -1.0]))
-            if terminated:
-                return info["reward_terms"]["failure"], info["distance"]
-        raise AssertionError("never left the box")
+    def flights(env) -> list[tuple[float, dict, object]]:
+        out = []
+        for seed, action in ((0, [0.0, 0.0, -1.0]), (1, [1.0, 0.3, 0.0])):
+            env.reset(seed=seed)
+            for _ in range(400):
+                _, r, terminated, truncated, info = env.step(np.array(action))
+                out.append((r, info["reward_terms"], info["failure"]))
+                if terminated or truncated:
+                    break
+        return out
 
-    with mod.failure_term("worst"):
-        term, _ = failure_term_of_a_drop()
-    assert term == pytest.approx(-np.sqrt(300) / (1 - 0.99))
-    term, d = failure_term_of_a_drop()
-    assert term == pytest.approx(-d / (1 - 0.95)) and term > -100
+    wrapped = flights(WorstCaseFailure(TrackingEnv(**kinds)))
+    own = flights(TrackingEnv(**kinds))
+    with monkeypatch.context() as m:
+        m.setattr(core, "failure_penalty",
+                  lambda cost, failed, gamma: np.where(failed, worst, 0.0))
+        patched = flights(TrackingEnv(**kinds))
+    assert wrapped == patched  # every reward and term, exactly
+    failed = [k for k, (_, _, f) in enumerate(wrapped) if f is not None]
+    assert len(failed) == 2 and all(wrapped[k][0] <= worst for k in failed)
+    # Only the failure steps change, and the wrapper changes no other env in the process.
+    assert [x for k, x in enumerate(own) if k not in failed] == [
+        x for k, x in enumerate(wrapped) if k not in failed]
+    for k in failed:
+        d_term = own[k][1]["failure"]
+        assert worst / 2 < d_term < 0 and wrapped[k][1]["failure"] == worst
+    env = WorstCaseFailure(TrackingEnv(**kinds, failure_penalty_gamma=None))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="failure term"):
+        env.step(np.zeros(3))
 
 
 def test_sb3_on_env_names_each_record_by_its_failure_discount():
-    mod = load_script("sb3_on_env")
+    from uav_track.experiments import learning_sb3 as mod
+
     old = {"algo": "td3", "env": "v1", "seed": 0, "steps": 3000, "flights": []}
     assert mod.upgrade(old)["env"] == "v1" and mod.upgrade(old)["failure_gamma"] == 0.95
     assert mod.upgrade({**old, "env": "v0"})["failure_gamma"] is None
     assert mod.upgrade({**old, "env": "g95", "failure_gamma": 0.95})["env"] == "v1"
     g99 = mod.upgrade({**old, "failure_gamma": 0.99})
     assert g99["env"] == "g99" and mod.ENVS["g99"] == 0.99
-    assert mod._key(g99) != mod._key(mod.upgrade(old))
+    assert mod.cell_key(g99) != mod.cell_key(mod.upgrade(old))

@@ -36,6 +36,7 @@ from uav_track.experiments.learning import (
     train_run,
     write_record,
 )
+from uav_track.experiments.reports import preset_settings_text
 from uav_track.experiments.stats import Stat, mean_ci
 from uav_track.names import ALGORITHMS
 from uav_track.training.presets import PRESET_TABLE, default_preset
@@ -89,14 +90,17 @@ def reach_cell(rs: list[dict], threshold: float) -> str:
 
 
 # ----------------------------------------------------------------------------------- page
-def recipe_note(recipe: str) -> str:
-    """Where a section's recipe comes from: its preset, or its fields over "tracking"."""
+def recipe_note(recipe: str, whole: bool = False) -> str:
+    """Where a section's recipe comes from: its preset (``whole``: every field it sets), or
+    its fields over the "tracking" preset."""
     if recipe in PRESET_TABLE:
         algos = [a for a in ALGORITHMS if default_preset(a) == recipe]
-        default = (f"; `uav-track train` uses it by default for {', '.join(algos)}"
+        default = (f" `uav-track train` uses it by default for {', '.join(algos)}."
                    if algos else "")
+        if whole:
+            return preset_settings_text(recipe) + default
         return (f"Preset `{recipe}` (`uav_track.training.presets.PRESET_TABLE`): "
-                f"{PRESET_TABLE[recipe].doc}{default}.")
+                f"{PRESET_TABLE[recipe].doc}.{default}")
     fields = {k: v for k, v in RECIPES.get(recipe, {}).items() if k != "select"}
     return (f"Recipe `{recipe}` (`uav_track.experiments.learning.RECIPES`), not a preset: "
             f"the `tracking` preset with `{json.dumps(fields)}`.")
@@ -207,7 +211,8 @@ INTRO = (
 def section(plant: str, recipe: str, rs: list[dict], refs: dict, figures: Path) -> list[str]:
     """One plant x recipe: its recipe, the final flights, time to accuracy, the figure."""
     lines = [f"## {plant}, recipe `{recipe}`", "",
-             recipe_note(recipe) + " The tables and the figure below are its runs.", "",
+             recipe_note(recipe, whole=True) + " The tables and the figure below are its runs.",
+             "",
              "| policy | n | steps | train s | " + " | ".join(FAMILIES) +
              " | chatter (helix) | fail |", "|" + "---|" * (len(FAMILIES) + 6)]
     by_agent: dict[str, list] = {}
