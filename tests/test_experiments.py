@@ -16,11 +16,23 @@ from uav_track import experiments as ex
 
 STEPS = 300
 # learning_starts below the budget so the tiny runs update their networks; short episodes and
-# checkpoint_every so that a run cut at step 250 has a checkpoint to resume from.
+# checkpoint_every so that a run cut at step 250 has a checkpoint to resume from. Periodic
+# evaluations at 100, 200 and 300 (the default, every 15 steps, flies 20 helices a run and
+# costs most of a grid's time; no test here counts them).
 GRID = {"algos": ["ddpg", "cddpg"], "plants": ["point_mass"], "seeds": [0, 1],
         "total_steps": STEPS,
         "overrides": {"agent.learning_starts": [100], "checkpoint_every": [100],
-                      "env.max_episode_steps": [50]}}
+                      "env.max_episode_steps": [50], "eval_every": [100]}}
+
+
+def few_periodic_evaluations(monkeypatch, points: int) -> None:
+    """Grids made from here on evaluate ``points`` times a run (total_steps // points apart)
+    instead of EVAL_POINTS times: for the CLI commands that take no eval_every, in tests
+    whose assertions do not depend on how often a run is evaluated."""
+    from uav_track.experiments import grid, reports
+
+    monkeypatch.setattr(grid, "EVAL_POINTS", points)
+    monkeypatch.setattr(reports, "EVAL_POINTS", points)  # the page's account of them
 
 
 def read_table(path: Path) -> list[dict[str, str]]:
@@ -195,9 +207,10 @@ def test_cli_compare_resumes_the_grid(local_grid, capsys):
                                  "--steps", str(STEPS), "--set", "agent.learning_starts=100",
                                  "--set", "checkpoint_every=100",
                                  "--set", "env.max_episode_steps=50",
-                                 "--out", out, "--workers", "0"])
+                                 "--set", "eval_every=100", "--out", out, "--workers", "0"])
     assert args.func(args) == 0
-    assert "0 runs ran, 6 were already finished" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "0 runs trained and 0 references flown; 6 were already finished" in said
 
 
 def test_resume_skips_finished_runs_and_continues_cut_ones(local_grid, monkeypatch):
@@ -260,8 +273,9 @@ def test_resumed_grid_run_equals_uninterrupted(tmp_path):
 def test_failed_runs_are_reported_not_dropped(tmp_path, monkeypatch):
     # A bad config value fails inside the run; a monkeypatched crash fails another.
     specs = ex.make_grid(tmp_path, ["ddpg"], ["point_mass"], [0], 50, reference=False,
-                         overrides={"agent.actor_lr": [-1.0]})
-    specs += ex.make_grid(tmp_path, ["qac"], ["point_mass"], [0], 50, reference=False)
+                         overrides={"agent.actor_lr": [-1.0]}, eval_every=0)
+    specs += ex.make_grid(tmp_path, ["qac"], ["point_mass"], [0], 50, reference=False,
+                          eval_every=0)
     from uav_track.experiments import run as runners
 
     real = runners._run_one
@@ -401,7 +415,8 @@ def test_cross_plant_flight_takes_only_the_options_of_its_plant(tmp_path):
     out = tmp_path / "grid"
     assert main(["compare", "--algos", "ddpg", "--plants", "quadrotor", "--steps", "50",
                  "--set", 'env.plant_kwargs={"drag_coeff": 0.1}', "--set",
-                 "agent.learning_starts=20", "--workers", "0", "--out", str(out)]) == 0
+                 "agent.learning_starts=20", "--set", "eval_every=0", "--workers", "0",
+                 "--out", str(out)]) == 0
     md = (out / "results.md").read_text()
     cross = md.split("## Cross-plant evaluation")[1]
     assert "flown on point mass" in cross and "error:" not in cross
@@ -422,6 +437,8 @@ def test_reproduce_with_a_budget_too_small_for_any_criterion(budget, seeds, tmp_
     # says "not reached" and verdicts that say why.
     from uav_track.cli import main
 
+    if budget >= 20:  # every 10 steps; at budget 10 every step, as EVAL_POINTS gives
+        few_periodic_evaluations(monkeypatch, budget // 10)
     monkeypatch.chdir(tmp_path)
     argv = ["reproduce", "--budget", str(budget), "--plants", "point_mass", "--seeds", seeds,
             "--workers", "2"]
@@ -440,6 +457,7 @@ def test_reproduce_with_a_budget_too_small_for_any_criterion(budget, seeds, tmp_
 def test_reproduce_and_compare_write_where_they_are_told(tmp_path, monkeypatch):
     from uav_track.cli import main
 
+    few_periodic_evaluations(monkeypatch, 2)
     monkeypatch.chdir(tmp_path)
     assert main(["reproduce", "--budget", "10", "--plants", "point_mass", "quadrotor",
                  "--seeds-point-mass", "1", "--seeds-quadrotor", "0", "--workers", "0", "--out",
@@ -572,7 +590,7 @@ def test_a_rerun_removes_the_temp_files_a_killed_run_left(tmp_path):
                           capture_output=True, text=True, check=True)
     pid = int(dead.stdout)  # exited: its temp files are stale
     (spec,) = ex.make_grid(tmp_path, ["qac"], ["point_mass"], [0], 50, reference=False,
-                           cross_eval=False)
+                           cross_eval=False, eval_every=0)
     stale = [Path(spec.run_dir) / f".result.{pid}.tmp.json",
              Path(spec.run_dir) / "eval" / "point_mass" / "helix" / f".log.{pid}.tmp.npz"]
     live = Path(spec.run_dir) / "eval" / f".log.{os.getppid()}.tmp.npz"  # a live writer's
