@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from learning_report import RECIPES, config_for, fly  # scripts/ is on sys.path
 
+from uav_track.agents.pair import PolicyPair
+from uav_track.experiments.learning import RECIPES, config_for, fly
 from uav_track.targets.trajectories import make_trajectory
 from uav_track.training import make_env, make_training_agent, train_and_reset
 
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     while agent.steps < args.steps:
         obs = train_and_reset(agent, env, obs)
     kw = cfg.env.env_kwargs()
-    res = {"helix": fly(lambda o: agent.act(o, compensate=False), "helix", kw),
+    res = {"helix": fly(PolicyPair.of(agent).actor, "helix", kw),
            **probe(agent, kw["a_max"])}
     print(f"actor alone, helix: {res['helix']['mean']:.4f} m mean")
     print("at zero error, |A - a*/a_max| per axis: "

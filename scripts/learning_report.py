@@ -18,14 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-# RECIPES, config_for and fly are imported from here by scripts/actor_bias.py.
-from uav_track.experiments.learning import (  # noqa: F401
-    HEADLINE,
-    RECIPES,
-    REPORT_SEEDS,
-    config_for,
-    fly,
-)
+from uav_track.experiments.learning import HEADLINE, RECIPES, REPORT_SEEDS
 from uav_track.experiments.learning_report import run_learning_report
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import torch
 
+from uav_track.agents.pair import PolicyPair
 from uav_track.evaluation import evaluate
 from uav_track.overrides import single_overrides
 from uav_track.training import (
@@ -38,7 +39,7 @@ from uav_track.training import (
 
 def _actor_error(agent, cfg) -> float:
     e = cfg.env
-    res = evaluate(lambda o: agent.act(o, compensate=False), obs_mode=e.obs_mode,
+    res = evaluate(PolicyPair.of(agent).actor, obs_mode=e.obs_mode,
                    trajectory=cfg.eval_trajectory, seed=cfg.eval_seed,
                    settle_time=cfg.eval_settle_time, plant=e.plant, dt=e.dt, a_max=e.a_max,
                    success_radius=e.success_radius, plant_kwargs=dict(e.plant_kwargs))

@@ -90,3 +90,13 @@ def test_few_top_level_modules_each_in_the_readme_tour():
     assert {f"uav_track.{m}" for m in top} <= rows, sorted({f"uav_track.{m}" for m in top} - rows)
     subpackages = {f"uav_track.{p.parent.name}" for p in PKG.glob("*/__init__.py")}
     assert subpackages - {"uav_track.assets"} <= rows, sorted(subpackages - rows)
+
+
+MAX_SCRIPT_LINES = 250
+
+
+def test_scripts_are_argument_parsing_and_a_call():
+    sizes = {p.name: len(p.read_text().splitlines()) for p in (ROOT / "scripts").glob("*.py")}
+    assert len(sizes) >= 10
+    assert {k: v for k, v in sizes.items() if v > MAX_SCRIPT_LINES} == {}
+
