@@ -99,13 +99,14 @@ def test_a_missing_tensorboard_is_said_once(tmp_path, monkeypatch, capsys):
     assert not (tmp_path / "a" / "tensorboard").exists()
 
 
-@pytest.mark.parametrize("algo", ["cddpg", "qac"])
-def test_the_demo_trains_the_default_preset(tmp_path, algo):
-    from uav_track.training import default_preset
-
+@pytest.mark.parametrize("algo, preset", [("cddpg", "quick"), ("ddpg", "quick"),
+                                          ("qac", "tracking")])
+def test_the_demo_trains_the_best_preset_at_its_budget(tmp_path, algo, preset):
+    assert demo.demo_preset(algo) == preset
+    assert demo.DEMO_STEPS == default_config(algo, preset).total_steps or preset == "tracking"
     args = argparse.Namespace(algo=algo, plant="quadrotor", steps=30_000, seed=0)
     cfg = demo.demo_config(args, tmp_path)
-    ref = default_config(algo, default_preset(algo), env={"plant": "quadrotor"})
+    ref = default_config(algo, preset, env={"plant": "quadrotor"})
     assert cfg.env == ref.env and cfg.agent == ref.agent and cfg.num_envs == ref.num_envs
     assert cfg.total_steps == 30_000 and cfg.eval_every == 6_000
 

@@ -27,8 +27,9 @@ REWARDS = ("zero_inside", "dense", "precise", "log")
 OBS_MODES = ("state", "error", "error_integral")
 # Named training recipes (uav_track.training.presets): "tracking", the 0.2 defaults; "paper",
 # the paper's protocol; "log_reward", what learned best (the train default for DDPG and
-# CDDPG); "log_smooth1", the same with a stronger smoothness term.
-PRESETS = ("tracking", "paper", "log_reward", "log_smooth1")
+# CDDPG); "log_smooth1", the same with a stronger smoothness term; "quick", log_reward at
+# the demo's budget.
+PRESETS = ("tracking", "paper", "log_reward", "log_smooth1", "quick")
 CAMERAS = ("follow", "overview", "chase")
 
 # Spellings of uav-track 0.1, accepted for one release: there "paper" named an observation

@@ -1,9 +1,10 @@
 """``uav-track demo``: the main job, resumable at every stage.
 
-It trains the package's best measured preset for the algorithm (:func:`default_preset`) on
-the default rung, flies the actor alone (the learned policy), the hybrid while its C-Net
-still counts, and both classical references on the paper's helices, renders the actor
-alone's helix flight and draws the paper's figures, and ends with a verdict. A rerun on a
+It trains the package's best measured preset at the demo's budget (:func:`demo_preset`:
+``quick`` for DDPG and CDDPG) on the default rung, flies the actor alone (the learned
+policy), the hybrid while its C-Net still counts, and both classical references on the
+paper's helices, renders the actor alone's helix flight, draws the paper's figures, and
+ends with a verdict. A rerun on a
 finished run skips what has not changed: training, and the video and figures whose inputs
 (the checkpoint, the options) are the same.
 """
@@ -20,7 +21,7 @@ from typing import Any
 from uav_track.cli.common import CliError, format_metrics, positive_float
 from uav_track.names import ALGORITHMS, PLANTS
 
-DEMO_STEPS = 20_000
+DEMO_STEPS = 120_000  # the quick preset's budget: about two minutes of training on 2 cores
 DEMO_EVALS = 5  # helix evaluations along the run (each costs a flight or two)
 REFERENCES = ("PD+FF reference", "PID+FF reference")
 
@@ -48,11 +49,20 @@ def add_demo_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-video", action="store_true", help="skip the mp4")
 
 
+def demo_preset(algo: str) -> str:
+    """The best measured preset at the demo's budget: ``quick`` where ``log_reward`` is the
+    algorithm's best (DDPG, CDDPG), else the algorithm's default."""
+    from uav_track.training import default_preset
+
+    best = default_preset(algo)
+    return "quick" if best == "log_reward" else best
+
+
 def demo_config(args: argparse.Namespace, run_dir: Path) -> Any:
-    """The demo's run: the best measured preset for ``--algo`` at the demo's budget."""
+    """The demo's run: :func:`demo_preset` at ``--steps``, evaluated DEMO_EVALS times."""
     from uav_track import training
 
-    preset = training.default_preset(args.algo)
+    preset = demo_preset(args.algo)
     return training.default_config(
         args.algo, preset, env={"plant": args.plant}, total_steps=args.steps, seed=args.seed,
         eval_every=max(args.steps // DEMO_EVALS, 1), run_dir=str(run_dir))
@@ -84,7 +94,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         print(f"[1/4] continuing the {name} run in {run_dir} (to {args.steps} steps)")
         result = training.resume(run_dir)
     else:
-        print(f"[1/4] training {name} ({training.default_preset(args.algo)} preset, "
+        print(f"[1/4] training {name} ({demo_preset(args.algo)} preset, "
               f"{config.num_envs} envs) on the {args.plant} for {args.steps} steps")
         result = training.train(config)
 

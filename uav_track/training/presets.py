@@ -18,6 +18,7 @@ from uav_track.names import PRESETS
 # no cap of its own (a former 1000-step cap restarted them near the target): an episode ends
 # on a catch, a failure, or with its target (the training helices last 60 s, 1200 steps).
 PAPER_EPISODE_CAP = 50_000
+QUICK_STEPS = 120_000
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,19 @@ PRESET_TABLE: dict[str, Preset] = {
                  "(python scripts/learning_report.py)",
         env=_LOG_FAMILY["env"], agent={**_LOG_FAMILY["agent"], "action_smoothness": 1.0},
         train=_LOG_FAMILY["train"], online=_LOG_FAMILY["online"]),
+    # The demo's budget: 120k steps are about two minutes of training on 2 cores, and the
+    # learning rates decay to a tenth over them, so the last policy is a settled one (at a
+    # constant rate the helix error still swings by 2x between evaluations late in a run).
+    # Chosen on tuning seeds 0 and 1 on the quadrotor (0.0164 and 0.0134 m, actor alone).
+    "quick": Preset(
+        doc="log_reward in 120k steps, the learning rates decayed to a tenth over them",
+        measured="docs/quick/results.md (python scripts/quick_report.py): the actor alone "
+                 "on the quadrotor, report seeds 3-7, beside PD+FF and PID+FF",
+        env=_LOG_FAMILY["env"],
+        agent={**_LOG_FAMILY["agent"], "action_smoothness": 0.3,
+               "lr_decay_steps": QUICK_STEPS, "lr_end_factor": 0.1},
+        train={**_LOG_FAMILY["train"], "total_steps": QUICK_STEPS},
+        online=_LOG_FAMILY["online"]),
 }
 assert tuple(PRESET_TABLE) == PRESETS
 
