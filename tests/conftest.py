@@ -17,6 +17,19 @@ settings.register_profile("deterministic", derandomize=True, print_blob=True)
 settings.load_profile("deterministic")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def one_torch_thread():
+    """Every test starts on one torch thread, as every training run sets (TrainConfig's
+    torch_threads = 1, process-wide): otherwise the tests before the suite's first train()
+    ran on one thread per core, their tiny nets many times slower whenever another process
+    holds a core (the threads spin waiting for each other). A test that needs another count
+    sets it and puts it back."""
+    import torch
+
+    torch.set_num_threads(1)
+    yield
+
+
 def strict_check_env(env: gym.Env) -> None:
     """Gymnasium's checker with every warning turned into a failure."""
     with warnings.catch_warnings():
