@@ -168,6 +168,7 @@ def test_claims_follow_the_documented_thresholds():
 
 
 # ---------------------------------------------------------------------------- end to end
+@pytest.mark.slow  # the shared grid: 6 runs through a 2-process pool, tables, figures
 def test_local_grid_end_to_end(local_grid):
     grid = local_grid.grid
     assert not grid.failed and len(grid.executed) == 6 and not grid.skipped
@@ -200,6 +201,7 @@ def test_local_grid_end_to_end(local_grid):
                                       "fig17_accel_error"}
 
 
+@pytest.mark.slow  # the shared grid: 6 runs through a 2-process pool, tables, figures
 def test_cli_compare_resumes_the_grid(local_grid, capsys):
     out = str(local_grid.markdown.parent)
     # Runs before the tests that delete markers: the whole grid is finished here.
@@ -213,6 +215,7 @@ def test_cli_compare_resumes_the_grid(local_grid, capsys):
     assert "0 runs trained and 0 references flown; 6 were already finished" in said
 
 
+@pytest.mark.slow  # the shared grid: 6 runs through a 2-process pool, tables, figures
 def test_resume_skips_finished_runs_and_continues_cut_ones(local_grid, monkeypatch):
     specs = local_grid.grid.specs
     markers = [Path(s.run_dir) / ex.RESULT_FILE for s in specs]
@@ -304,6 +307,7 @@ def test_failed_runs_are_reported_not_dropped(tmp_path, monkeypatch):
     assert not (Path(specs[1].run_dir) / ex.ERROR_FILE).exists()
 
 
+@pytest.mark.slow  # a local Ray instance and the shared grid twice
 def test_ray_backend_gives_the_same_table(local_grid, tmp_path):
     ray = pytest.importorskip("ray", reason="Ray not installed (pip install 'uav-track[ray]')")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -428,6 +432,7 @@ def test_cross_plant_flight_takes_only_the_options_of_its_plant(tmp_path):
 
 
 # ---------------------------------------------------------------------------- reproduce
+@pytest.mark.slow  # reproductions through a 2-process pool, each run twice
 @pytest.mark.parametrize("budget, seeds", [(50, "2"), (10, "1")])
 def test_reproduce_with_a_budget_too_small_for_any_criterion(budget, seeds, tmp_path,
                                                              monkeypatch, capsys):
@@ -454,6 +459,7 @@ def test_reproduce_with_a_budget_too_small_for_any_criterion(budget, seeds, tmp_
     assert capsys.readouterr().out.count("NOT REPRODUCED") == 5
 
 
+@pytest.mark.slow  # a reproduction on two plants and a compare grid
 def test_reproduce_and_compare_write_where_they_are_told(tmp_path, monkeypatch):
     from uav_track.cli import main
 
@@ -484,6 +490,7 @@ def test_a_wrong_ray_address_fails_fast_with_one_line(tmp_path, capsys):
     assert last.startswith("uav-track compare: error: no Ray cluster answers at 127.0.0.1:9")
 
 
+@pytest.mark.slow  # starts a local Ray instance
 def test_ray_workers_that_do_not_see_the_output_folder_stop_the_grid(tmp_path, monkeypatch,
                                                                     capsys):
     pytest.importorskip("ray", reason="Ray not installed (pip install 'uav-track[ray]')")
@@ -536,6 +543,7 @@ def test_a_ray_worker_that_dies_is_retried_then_reported(tmp_path, monkeypatch):
     assert (Path(specs[1].run_dir) / ex.ERROR_FILE).exists()
 
 
+@pytest.mark.slow  # a compare process and its 2 workers, started until they train
 def test_grid_workers_die_with_their_driver(tmp_path):
     """A SIGKILLed `compare --workers 2` leaves no worker training (or idle) behind."""
     import os
