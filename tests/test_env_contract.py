@@ -1,5 +1,5 @@
-"""One env contract: EnvConfig holds every env default, and the registered v1 ids make the env
-a default run trains on."""
+"""One env contract: EnvConfig holds every env default, the registered v1 ids make the env a
+default run trains on, and a checkpoint stores each field once (older layouts still load)."""
 
 from __future__ import annotations
 
@@ -11,11 +11,14 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
+from conftest import TINY_AGENT
 
 import uav_track
+import uav_track.training.files as files
 from uav_track.envs import EnvConfig, TrackingEnv
 from uav_track.envs.core import TASK_ATTRIBUTES
-from uav_track.training import TrainConfig, default_config
+from uav_track.training import TrainConfig, default_config, load_checkpoint, load_run, resume, train
 
 PKG = Path(uav_track.__file__).parent
 
@@ -127,7 +130,8 @@ def _literal_bindings(name: str, value: float) -> list[str]:
     return found
 
 
-@pytest.mark.parametrize("name", ["a_max", "success_radius", "max_episode_steps"])
+@pytest.mark.parametrize("name", ["a_max", "success_radius", "max_episode_steps",
+                                  "init_pos_std"])
 def test_an_env_default_is_written_once(name):
     default = getattr(EnvConfig, name)
     assert _literal_bindings(name, default) == [f"uav_track/envs/config.py:{_field_line(name)}"]
@@ -168,3 +172,118 @@ def test_the_reference_controllers_and_evaluate_take_the_envs_defaults():
     assert {k: meta[k] for k in ("plant", "obs_mode", "dt", "a_max", "success_radius")} == {
         "plant": env.plant_name, "obs_mode": "error", "dt": env.dt, "a_max": env.a_max,
         "success_radius": env.success_radius}
+
+
+# ---------------------------------------------------------------------------- checkpoints
+def _tiny(out: Path) -> TrainConfig:
+    return default_config("cddpg", agent=TINY_AGENT, env={"max_episode_steps": 40},
+                          total_steps=120, eval_every=0, checkpoint_every=40,
+                          run_dir=str(out), progress=False, tensorboard=False)
+
+
+def _raw(path: Path) -> dict:
+    """A checkpoint file as stored (no layout restored)."""
+    with torch.serialization.safe_globals(files.checkpoint_globals()):
+        return torch.load(path, map_location="cpu", weights_only=True)
+
+
+def _where(tree: dict, key: str, prefix: str = "") -> list[str]:
+    """The paths at which the nested dicts of ``tree`` hold ``key``."""
+    out = []
+    for k, v in tree.items():
+        path = f"{prefix}{k}"
+        if k == key:
+            out.append(path)
+        if isinstance(v, dict):
+            out += _where(v, key, path + ".")
+    return out
+
+
+def _check_once(raw: dict) -> None:
+    assert raw["format"] == files.CHECKPOINT_FORMAT == 3
+    assert _where(raw, "obs_mode") == ["config.env.obs_mode"]
+    for key in ("seed", "num_envs", "actor_lr", "gamma"):
+        assert len(_where(raw, key)) == 1, (key, _where(raw, key))
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> Path:
+    """A run stopped at its step-80 checkpoint."""
+    out = tmp_path_factory.mktemp("contract") / "run"
+    train(_tiny(out), stop_after=80)
+    return out
+
+
+def _copy(run: Path, to: Path) -> Path:
+    shutil.copytree(run, to)
+    return to / "checkpoints" / "last.pt"
+
+
+def _final_actor(run_dir: Path) -> list[torch.Tensor]:
+    return list(resume(run_dir).agent.actor.state_dict().values())
+
+
+def test_config_json_stores_obs_mode_once(run):
+    import json
+
+    data = json.loads((run / "config.json").read_text())
+    assert _where(data, "obs_mode") == ["env.obs_mode"]
+    assert TrainConfig.from_dict(data).agent.obs_mode == data["env"]["obs_mode"]
+    old = {**data, "agent": {**data["agent"], "obs_mode": "state"}}  # the old layout
+    with pytest.raises(ValueError, match="they must match"):
+        TrainConfig.from_dict(old)
+
+
+@pytest.mark.xfail(strict=True, reason="the loop writes its checkpoint through "
+                   "files.save_checkpoint once loop.py's save does (then drop this mark)")
+def test_a_fresh_training_checkpoint_stores_each_field_once(run):
+    _check_once(_raw(run / "checkpoints" / "last.pt"))
+
+
+def test_the_file_layout_stores_each_field_once_and_resumes_the_same(run, tmp_path):
+    ckpt = load_checkpoint(run)  # the layout the loop assembles
+    assert ckpt["agent"]["config"]["obs_mode"] == ckpt["config"]["env"]["obs_mode"]
+    packed = _copy(run, tmp_path / "packed")
+    files.save_checkpoint(ckpt, packed)
+    _check_once(_raw(packed))
+    again = load_checkpoint(packed)
+    assert again["agent"]["config"] == ckpt["agent"]["config"]
+    assert (again["agent"]["seed"], again["agent"]["num_envs"], again["env"]["num_envs"]) == (
+        ckpt["agent"]["seed"], ckpt["agent"]["num_envs"], ckpt["env"]["num_envs"])
+    assert load_run(packed).agent.config == _tiny(run).agent
+    _copy(run, tmp_path / "as_written")
+    for a, b in zip(_final_actor(tmp_path / "packed"), _final_actor(tmp_path / "as_written"),
+                    strict=True):
+        assert torch.equal(a, b)
+
+
+def _previous_layout(ckpt: dict) -> dict:
+    """A checkpoint as the previous version wrote it (format 2): the agent's config, seed and
+    num_envs in its state, num_envs in the env's, agent.obs_mode in the run's config."""
+    config = {**ckpt["config"], "agent": {**ckpt["config"]["agent"],
+                                          "obs_mode": ckpt["config"]["env"]["obs_mode"]}}
+    return {**ckpt, "format": 2, "config": config}
+
+
+def test_a_checkpoint_of_the_previous_layout_still_loads_and_resumes(run, tmp_path):
+    old = _previous_layout(load_checkpoint(run))
+    assert len(_where(old, "obs_mode")) == 3 and "config" in old["agent"]
+    path = _copy(run, tmp_path / "old")
+    torch.save(old, path)
+    loaded = load_run(path)
+    assert loaded.config == _tiny(run)
+    assert loaded.agent.config.obs_mode == "error"
+    _copy(run, tmp_path / "new")
+    for a, b in zip(_final_actor(tmp_path / "old"), _final_actor(tmp_path / "new"),
+                    strict=True):
+        assert torch.equal(a, b)
+
+
+def test_a_checkpoint_whose_copies_disagree_is_one_line(run, tmp_path):
+    old = _previous_layout(load_checkpoint(run))
+    old["agent"] = {**old["agent"], "config": {**old["agent"]["config"], "obs_mode": "state"}}
+    path = tmp_path / "bad.pt"
+    torch.save(old, path)
+    with pytest.raises(ValueError, match="observation layout disagrees") as e:
+        load_checkpoint(path)
+    assert len(str(e.value).splitlines()) == 1

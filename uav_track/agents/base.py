@@ -33,7 +33,7 @@ import torch
 
 from uav_track.agents.buffer import Batch, ReplayBuffer
 from uav_track.agents.compensation import Compensation, make_adam
-from uav_track.agents.config import DEFAULT_OMITTED, AgentConfig, lr_factor
+from uav_track.agents.config import AgentConfig, lr_factor, saved_fields
 from uav_track.agents.fast import FastUpdate, usable
 from uav_track.agents.networks import Actor, Critic, ErrorLog, ObsScaler
 from uav_track.agents.noise import make_noise
@@ -329,17 +329,13 @@ class ActorCriticAgent:
     def state_dict(self, include_buffer: bool = True) -> dict[str, Any]:
         """Everything needed to continue identically (networks, optimisers, noise, RNGs).
 
-        The config leaves out ``update_backend``: how this process computes updates, not
-        what the agent is (both backends give the same bits), so a loaded agent uses the
-        default, or what its caller's config says. Options in ``DEFAULT_OMITTED`` are saved
-        only when not at their defaults (loading fills the defaults back in)."""
-        config = self.config.to_dict()
-        del config["update_backend"]
-        for name in DEFAULT_OMITTED:
-            if config[name] == AgentConfig.__dataclass_fields__[name].default:
-                del config[name]
+        The config (:func:`~uav_track.agents.config.saved_fields`) leaves out
+        ``update_backend``: how this process computes updates, not what the agent is (both
+        backends give the same bits), so a loaded agent uses the default, or what its
+        caller's config says. Options in ``DEFAULT_OMITTED`` are saved only when not at
+        their defaults (loading fills the defaults back in)."""
         state: dict[str, Any] = {
-            "config": config,
+            "config": saved_fields(self.config),
             "seed": self.seed,
             "obs_low": self.obs_low, "obs_high": self.obs_high, "act_dim": self.act_dim,
             "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),

@@ -54,8 +54,8 @@ class AgentConfig:
     obs_mode: str = EnvConfig.obs_mode
     """Observation layout the agent is fed ("state" 9-D, "error" 12-D or "error_integral"
     15-D); checked against the observation space and used by the C-Net's target
-    (``uav_track.task.observation``). Default: the env's (EnvConfig.obs_mode); in a
-    TrainConfig it must equal env.obs_mode."""
+    (``uav_track.task.observation``). Default: the env's; in a TrainConfig always
+    env.obs_mode, which is where config.json and checkpoints store it."""
     obs_norm: str = "none"
     """Input scaling: "box" maps the finite bounds of the observation space to [-1, 1];
     "none" (default) feeds it raw: TrackingEnv's bounds are loose safety limits, so "box"
@@ -244,6 +244,18 @@ class AgentConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AgentConfig:
         return cls(**check_known_fields(cls, data))
+
+
+def saved_fields(config: AgentConfig) -> dict[str, Any]:
+    """The config an agent's ``state_dict`` carries: every field but ``update_backend`` (how
+    this process computes updates, not what the agent is: both backends give the same bits),
+    the options in :data:`DEFAULT_OMITTED` only when not at their defaults."""
+    data = config.to_dict()
+    del data["update_backend"]
+    for name in DEFAULT_OMITTED:
+        if data[name] == AgentConfig.__dataclass_fields__[name].default:
+            del data[name]
+    return data
 
 
 def lr_factor(config: AgentConfig, steps: int) -> float:

@@ -195,13 +195,15 @@ def field_docs(cls: type) -> dict[str, str]:
 def config_rows() -> list[dict[str, str]]:
     from uav_track.agents.config import AgentConfig
     from uav_track.training import EnvConfig, TrainConfig
+    from uav_track.training.config import DERIVED_AGENT_FIELDS
 
     rows = []
     for prefix, cls in (("", TrainConfig), ("agent.", AgentConfig), ("env.", EnvConfig)):
         docs, default = field_docs(cls), cls()
         for f in dataclasses.fields(cls):
-            if f.name in ("agent", "env"):
-                continue
+            if f.name in ("agent", "env") or (cls is AgentConfig
+                                              and f.name in DERIVED_AGENT_FIELDS):
+                continue  # a run's agent reads env.obs_mode
             value = getattr(default, f.name)
             rows.append({"key": prefix + f.name, "type": type(value).__name__,
                          "default": json.dumps(value), "doc": docs.get(f.name, "")})

@@ -26,6 +26,9 @@ from uav_track.names import check_name
 from uav_track.targets.trajectories import TRAJECTORIES, make_trajectory
 from uav_track.training.presets import PRESET_TABLE, preset_env
 
+DERIVED_AGENT_FIELDS = ("obs_mode",)
+"""AgentConfig fields a TrainConfig takes from its env (env.obs_mode): stored there only."""
+
 MAX_TOTAL_STEPS = 10**9
 """Ceiling of TrainConfig.total_steps: the paper's runs take 3e4 steps, and 1e9 is already
 days of CPU at the fastest rate measured here (~1e4 steps/s, parallel envs) and a metrics.csv
@@ -37,7 +40,8 @@ class TrainConfig:
     """One training run: env, agent and the loop's own settings."""
 
     agent: AgentConfig = field(default_factory=AgentConfig)
-    """Agent hyperparameters (its obs_mode must equal env.obs_mode)."""
+    """Agent hyperparameters. Its obs_mode is the env's (env.obs_mode, the one stored: to_dict
+    leaves the agent's out and from_dict takes it from the env; DERIVED_AGENT_FIELDS)."""
     env: EnvConfig = field(default_factory=EnvConfig)
     """Training env."""
     total_steps: int = 30_000
@@ -148,17 +152,26 @@ class TrainConfig:
         return self.env.make(self.num_envs, failure_penalty_gamma=gamma)
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The fields as plain data (config.json, checkpoints), each once: the agent's
+        obs_mode is the env's, stored as env.obs_mode only."""
+        data = dataclasses.asdict(self)
+        for name in DERIVED_AGENT_FIELDS:
+            del data["agent"][name]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        """The config :meth:`to_dict` wrote; also a dict from before it left out
+        agent.obs_mode (which must then equal env.obs_mode)."""
         data = check_known_fields(cls, data)
         for part in ("agent", "env"):
             if part not in data:
                 raise ValueError(f"TrainConfig needs an {part!r} section")
-        agent = AgentConfig.from_dict(data.pop("agent"))
-        return cls(agent=agent, env=EnvConfig(**check_known_fields(EnvConfig, data.pop("env"))),
-                   **data)
+        env = EnvConfig(**check_known_fields(EnvConfig, data.pop("env")))
+        agent_data = check_known_fields(AgentConfig, data.pop("agent"))
+        derived = {name: getattr(env, name) for name in DERIVED_AGENT_FIELDS}
+        agent = AgentConfig.from_dict({**derived, **agent_data})
+        return cls(agent=agent, env=env, **data)
 
 
 PRESET_ENV: dict[str, dict[str, Any]] = {name: preset_env(name) for name in PRESET_TABLE}

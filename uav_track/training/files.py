@@ -18,10 +18,17 @@ import numpy as np
 import torch
 
 from uav_track.atomic import atomic_path, remove_stale_temps
+from uav_track.config_checks import check_known_fields
+from uav_track.envs.config import EnvConfig
+from uav_track.names import canonical
 
-CHECKPOINT_FORMAT = 2
-"""2: one payload for any number of envs (the vector env's whole state), the run's config
-with the agent. 1 (before 0.2) held either an env RNG or a vector env's arrays."""
+CHECKPOINT_FORMAT = 3
+"""3: each field stored once (:func:`pack_checkpoint`): the run's config holds the agent's
+config and the observation layout (env.obs_mode); the agent's and the env's states repeat
+none of it. 2 (0.2 to 0.3): one payload for any number of envs, the agent's config, seed and
+num_envs repeated in the agent's state and num_envs in the env's; it still loads. 1 (before
+0.2) held either an env RNG or a vector env's arrays."""
+READ_FORMATS = (2, 3)
 
 
 def append_csv(path: Path, fields: tuple[str, ...], row: dict[str, Any]) -> None:
@@ -247,16 +254,17 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     except Exception as e:  # torch raises many types for a torn or foreign file
         raise ValueError(f"{path} is not a readable uav-track checkpoint (truncated or "
                          f"corrupt?): {type(e).__name__}: {str(e).splitlines()[0]}") from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+    if not isinstance(ckpt, dict) or ckpt.get("format") not in READ_FORMATS:
         found = ckpt.get("format") if isinstance(ckpt, dict) else type(ckpt).__name__
-        if isinstance(found, int) and found < CHECKPOINT_FORMAT:
+        if isinstance(found, int) and found < min(READ_FORMATS):
             raise ValueError(f"{path} is a checkpoint of format {found}, written by uav-track "
-                             f"before 0.2; this version reads format {CHECKPOINT_FORMAT} only "
+                             f"before 0.2; this version reads formats "
+                             f"{' or '.join(map(str, READ_FORMATS))} only "
                              "(retrain, or load it with uav-track 0.1)")
-        raise ValueError(f"{path} is not a uav-track checkpoint of format {CHECKPOINT_FORMAT} "
-                         f"(found {found!r})")
+        raise ValueError(f"{path} is not a uav-track checkpoint of format "
+                         f"{' or '.join(map(str, READ_FORMATS))} (found {found!r})")
     check_checkpoint(ckpt, path)
-    return ckpt
+    return unpack_checkpoint(ckpt, path)
 
 
 # The sections a checkpoint holds and their types; "loop" holds the loop's counters.
@@ -286,6 +294,89 @@ def check_checkpoint(ckpt: dict[str, Any], path: Path) -> None:
     if bad:
         raise ValueError(f"{path}: loop counters {bad} must be ints >= 0, got "
                          f"{[loop[k] for k in bad]}")
+
+
+# Where format 2 repeated a field of the run's config: (section, key) -> the TrainConfig field.
+# The agent state's "config" repeated the agent section too (see _copy).
+_REPEATS = {("agent", "seed"): "seed", ("agent", "num_envs"): "num_envs",
+            ("env", "num_envs"): "num_envs"}
+_COPIES = (("agent", "config"), *_REPEATS)
+
+
+def _copy(config: dict[str, Any], where: tuple[str, str]) -> Any:
+    """What the agent's or env's state (``where``: section, key) holds of the run's
+    ``config`` (a TrainConfig.to_dict): a copy format 2 stored, format 3 rebuilds from it."""
+    from uav_track.training.config import TrainConfig
+
+    if where in _REPEATS:
+        return config.get(_REPEATS[where], getattr(TrainConfig, _REPEATS[where]))
+    from uav_track.agents.config import AgentConfig, saved_fields
+
+    # As the agent saves its config: the env's obs_mode, no update_backend.
+    agent = {k: v for k, v in config["agent"].items() if k != "obs_mode"}
+    obs_mode = config["env"].get("obs_mode", EnvConfig.obs_mode)
+    return saved_fields(AgentConfig.from_dict(
+        {**check_known_fields(AgentConfig, agent), "obs_mode": obs_mode}))
+
+
+def pack_checkpoint(ckpt: dict[str, Any]) -> dict[str, Any]:
+    """The file layout of checkpoint ``ckpt`` as the loop assembles it (the run's config,
+    the agent's and env's own states): each field once, the states' copies of config fields
+    left out (:func:`unpack_checkpoint` restores them). A copy that differs from the config
+    is kept (it is then no copy), so nothing a load needs is lost."""
+    out = {**ckpt, "format": CHECKPOINT_FORMAT, "agent": dict(ckpt["agent"]),
+           "env": dict(ckpt["env"])}
+    for section, key in _COPIES:
+        if key in out[section] and _same(out[section][key], _copy(ckpt["config"],
+                                                                   (section, key))):
+            del out[section][key]
+    if "obs_mode" in ckpt["config"]["agent"]:  # a config dict from before to_dict left it out
+        config = dict(ckpt["config"])
+        config["agent"] = {k: v for k, v in config["agent"].items() if k != "obs_mode"}
+        out["config"] = config
+    return out
+
+
+def save_checkpoint(ckpt: dict[str, Any], path: Path) -> None:
+    """Write checkpoint ``ckpt`` (as the loop assembles it) to ``path`` in its file layout
+    (:func:`pack_checkpoint`), atomically (:func:`atomic_torch_save`)."""
+    atomic_torch_save(pack_checkpoint(ckpt), path)
+
+
+def unpack_checkpoint(ckpt: dict[str, Any], path: Path) -> dict[str, Any]:
+    """Checkpoint ``ckpt`` as read from ``path`` (format 2 or 3) in the layout the loop
+    assembles: the states' copies of config fields restored from the run's config, and the
+    config without agent.obs_mode (TrainConfig.to_dict's). Every copy of the observation
+    layout a file holds must agree (a one-line ValueError otherwise)."""
+    try:
+        config = ckpt["config"]
+        layout = config["env"].get("obs_mode", EnvConfig.obs_mode)
+        held = {"config.env.obs_mode": layout,
+                "config.agent.obs_mode": config["agent"].get("obs_mode", layout),
+                "agent.config.obs_mode": ckpt["agent"].get("config", {}).get("obs_mode",
+                                                                             layout)}
+        if len({canonical("obs_mode", v) for v in held.values()}) > 1:
+            raise ValueError(f"{path}: its observation layout disagrees with itself "
+                             f"({', '.join(f'{k}={v!r}' for k, v in held.items())}); the file "
+                             "is damaged or was edited")
+        out = {**ckpt, "agent": dict(ckpt["agent"]), "env": dict(ckpt["env"])}
+        for section, key in _COPIES:
+            if key not in out[section]:
+                try:
+                    out[section][key] = _copy(config, (section, key))
+                except ValueError as e:  # a config field this version refuses
+                    raise ValueError(f"{path}: {e}") from None
+        out["config"] = {**config, "agent": {k: v for k, v in config["agent"].items()
+                                             if k != "obs_mode"}}
+    except (KeyError, TypeError, AttributeError) as e:
+        raise ValueError(f"{path}: its config section is not what uav-track writes "
+                         f"({type(e).__name__}: {str(e)[:160]}); the file is damaged or from "
+                         "another version") from None
+    return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    return type(a) is type(b) and a == b
 
 
 class RunLock:
