@@ -14,7 +14,14 @@ from conftest import TINY_AGENT
 from uav_track.agents import default_agent_config, make_agent
 from uav_track.cli import main
 from uav_track.envs import TrackingEnv
-from uav_track.training import TrainConfig, default_config, load_agent, resume, train
+from uav_track.training import (
+    TrainConfig,
+    default_config,
+    load_agent,
+    load_checkpoint,
+    resume,
+    train,
+)
 
 
 @pytest.fixture(scope="module")
@@ -157,10 +164,10 @@ def test_checkpoint_of_another_agent_or_observation_size(trained, tmp_path):
     # And an agent of another algorithm refuses the state outright.
     cddpg = load_agent(trained["cddpg", "error"] / "checkpoints/last.pt")
     with pytest.raises(ValueError, match="checkpoint is for algo 'ddpg', agent is 'cddpg'"):
-        cddpg.load_state_dict(torch.load(ddpg_ckpt, weights_only=False)["agent"])
+        cddpg.load_state_dict(load_checkpoint(ddpg_ckpt)["agent"])
     # Same algorithm, other observation layout.
     paper = load_agent(trained["ddpg", "paper"] / "checkpoints/last.pt")
-    state = torch.load(ddpg_ckpt, weights_only=False)["agent"]
+    state = load_checkpoint(ddpg_ckpt)["agent"]
     with pytest.raises(ValueError, match=r"\(obs_dim, act_dim, obs_mode\) = \(12, 3, 'error'\)"):
         paper.load_state_dict(state)
 

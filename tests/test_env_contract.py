@@ -234,8 +234,6 @@ def test_config_json_stores_obs_mode_once(run):
         TrainConfig.from_dict(old)
 
 
-@pytest.mark.xfail(strict=True, reason="the loop writes its checkpoint through "
-                   "files.save_checkpoint once loop.py's save does (then drop this mark)")
 def test_a_fresh_training_checkpoint_stores_each_field_once(run):
     _check_once(_raw(run / "checkpoints" / "last.pt"))
 

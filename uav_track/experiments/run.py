@@ -83,9 +83,15 @@ def _resumes(spec: RunSpec) -> bool:
     under the folder's lock). Otherwise train() starts it afresh and, under the same lock,
     clears what an earlier config left (a checkpoint a later resume() would pick up)."""
     run_dir = Path(spec.run_dir)
-    return ((run_dir / "checkpoints" / "last.pt").exists()
-            and _saved_config(run_dir / "config.json") == json.loads(json.dumps(
-                build_config(spec).to_dict())))
+    if not (run_dir / "checkpoints" / "last.pt").exists():
+        return False
+    config = build_config(spec)
+    saved = _saved_config(run_dir / "config.json")
+    try:  # an older version's config.json, read as this version reads it
+        saved = type(config).from_dict(saved).to_dict()
+    except (TypeError, ValueError, KeyError, AttributeError):
+        return False
+    return saved == json.loads(json.dumps(config.to_dict()))
 
 
 def _fit(spec: RunSpec, resume: bool, lock: Any) -> Any:

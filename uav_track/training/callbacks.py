@@ -36,7 +36,7 @@ from uav_track.agents.pair import PolicyPair
 from uav_track.evaluation import evaluate
 from uav_track.progress import progress_bar
 from uav_track.training.config import TrainConfig
-from uav_track.training.files import CHECKPOINT_FORMAT, append_csv, atomic_torch_save
+from uav_track.training.files import CHECKPOINT_FORMAT, append_csv, save_checkpoint
 
 METRIC_FIELDS = ("episode", "reward", "steps", "ms_per_step", "total_steps", "success",
                  "final_distance", "mean_distance", "beta", "noise_sigma")
@@ -165,7 +165,7 @@ class Checkpointer(Every):
     state_field = "next_checkpoint"
 
     def fire(self, loop: Loop, complete: bool = False) -> None:
-        atomic_torch_save({
+        save_checkpoint({
             "format": CHECKPOINT_FORMAT, "config": loop.config.to_dict(),
             "agent": loop.agent.state_dict(include_buffer=True), "env": loop.env.state_dict(),
             "obs": loop.obs, "ep_reward": loop.ep_reward, "ep_steps": loop.ep_steps,

@@ -32,26 +32,14 @@ def record_video(
     """
     import imageio.v2 as imageio
 
-    from uav_track.envs import TrackingEnv
-    from uav_track.evaluation import as_policy, check_flight
+    from uav_track.evaluation import as_policy, check_flight, flight_env
     from uav_track.progress import progress_bar
     from uav_track.viz.gl import check_render_backend
 
     check_video_args(path, fps)
     check_render_backend()  # a GL failure is one line before the progress bar, not after it
-    declared = getattr(policy, "obs_mode", None) or getattr(
-        getattr(policy, "config", None), "obs_mode", None
-    )
-    if declared is not None:
-        env_kwargs.setdefault("obs_mode", declared)
-    env = TrackingEnv(
-        task="track",
-        trajectory=trajectory,
-        render_mode="rgb_array",
-        render_size=tuple(size),
-        render_camera=camera,
-        **env_kwargs,
-    )
+    env = flight_env(policy, trajectory, render_mode="rgb_array", render_size=tuple(size),
+                     render_camera=camera, **env_kwargs)
     env.render_label = label
     act = as_policy(policy)
     obs, _ = env.reset(seed=seed)
