@@ -52,17 +52,32 @@ def parse_overrides(items: Sequence[str] | None) -> dict[str, list[Any]]:
     return out
 
 
+def split_key(key: str) -> tuple[str, str]:
+    """(scope, field) of an override key: ``"agent.actor_lr"`` -> ``("agent", "actor_lr")``,
+    a TrainConfig field's scope is ``"train"``. The one place a key is split."""
+    scope, _, name = key.rpartition(".")
+    return scope or "train", name
+
+
+def scoped(flat: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Flat override keys grouped by :func:`split_key`: ``{"agent": {..}, "env": {..},
+    "train": {..}}``."""
+    out: dict[str, dict[str, Any]] = {scope: {} for scope in SCOPES}
+    for key, value in flat.items():
+        scope, name = split_key(key)
+        out.setdefault(scope, {})[name] = value
+    return out
+
+
 def single_overrides(items: Sequence[str] | None) -> dict[str, dict[str, Any]]:
     """``--set`` items for one run: ``{"agent": {...}, "env": {...}, "train": {...}}``; a key
     given twice is an error (a grid axis needs ``compare``)."""
-    out: dict[str, dict[str, Any]] = {scope: {} for scope in SCOPES}
-    for key, values in parse_overrides(items).items():
+    parsed = parse_overrides(items)
+    for key, values in parsed.items():
         if len(values) > 1:
             raise ValueError(f"--set {key} given {len(values)} times; one run takes one value "
                              "(use `uav-track compare` for a grid)")
-        scope, _, name = key.rpartition(".")
-        out[scope or "train"][name] = values[0]
-    return out
+    return scoped({key: values[0] for key, values in parsed.items()})
 
 
 def config_fields() -> dict[str, dict[str, dataclasses.Field]]:
@@ -83,8 +98,8 @@ def check_override_keys(keys: Iterable[str]) -> None:
     valid = [prefix + name for prefix, names in fields.items() for name in names]
     owners = {"": "TrainConfig", "agent.": "AgentConfig", "env.": "EnvConfig"}
     for key in keys:
-        prefix, _, name = key.rpartition(".")
-        prefix = f"{prefix}." if prefix else ""
+        scope, name = split_key(key)
+        prefix = "" if scope == "train" else f"{scope}."
         if prefix not in fields:
             raise ValueError(f"--set {key}: prefix must be agent. or env. (or none), got "
                              f"{prefix[:-1]!r}")

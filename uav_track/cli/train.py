@@ -12,6 +12,7 @@ from typing import Any
 
 from uav_track.cli.common import CliError, format_metrics, name_of
 from uav_track.names import ALGORITHMS, OBS_MODES, PLANTS, PRESETS, REWARDS
+from uav_track.overrides import scoped, single_overrides, split_key
 
 # flag -> the config key it sets; a flag and a --set (or --config) of the same key conflict.
 _FLAG_KEYS = {"algo": "agent.algo", "plant": "env.plant", "obs_mode": "env.obs_mode",
@@ -53,7 +54,6 @@ def add_train_args(p: argparse.ArgumentParser) -> None:
 def build_config(args: argparse.Namespace) -> Any:
     """The TrainConfig the flags, --config and --set describe (each key set once)."""
     from uav_track import training
-    from uav_track.overrides import single_overrides
 
     over = single_overrides(args.set)
     base: dict[str, Any] = {}
@@ -75,18 +75,17 @@ def build_config(args: argparse.Namespace) -> Any:
         data.setdefault("agent", {})
         data.setdefault("env", {})
         for key, value in flat.items():
-            scope, _, name = key.rpartition(".")
-            (data[scope] if scope else data)[name] = value
+            scope, name = split_key(key)
+            (data if scope == "train" else data[scope])[name] = value
         if args.preset is not None:
             raise CliError("--preset and --config both choose the env; give one")
         data["run_dir"] = flat.get("run_dir") or data.get("run_dir") or "runs/train"
         data["progress"] = not args.no_progress
         return training.TrainConfig.from_dict(data)
     algo = flat.pop("agent.algo", _DEFAULTS["algo"])
-    env = {k[4:]: v for k, v in flat.items() if k.startswith("env.")}
+    groups = scoped(flat)
+    env, agent, train = groups["env"], groups["agent"], groups["train"]
     env.setdefault("plant", _DEFAULTS["plant"])
-    agent = {k[6:]: v for k, v in flat.items() if k.startswith("agent.")}
-    train = {k: v for k, v in flat.items() if "." not in k}
     train.setdefault("seed", _DEFAULTS["seed"])
     train.setdefault("run_dir", str(Path("runs") / f"{algo}-{env['plant']}-seed{train['seed']}"))
     train["progress"] = not args.no_progress
