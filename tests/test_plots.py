@@ -9,7 +9,7 @@ from uav_track.control import ReferenceController
 from uav_track.evaluation import evaluate
 from uav_track.viz.plots import (
     accelerating_figures,
-    mean_ci,
+    mean_band,
     read_log,
     read_metrics_csv,
     save_figures,
@@ -149,7 +149,7 @@ def test_student_t_quantile_matches_the_printed_table():
     assert 1.959964 < student_t_quantile(0.975, 10_000) < 1.9603  # just above the normal
     with pytest.raises(ValueError, match="df must be"):
         student_t_quantile(0.975, 0)
-    mean, half = mean_ci(np.ones((1, 4)))
+    mean, half = mean_band(np.ones((1, 4)))
     assert half is None and np.array_equal(mean, np.ones(4))
 
 

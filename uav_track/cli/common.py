@@ -90,7 +90,7 @@ def add_env_options(p: argparse.ArgumentParser) -> None:
 
 
 @dataclass
-class Flight:
+class FlightSetup:
     """A policy, its name for output files, and the env arguments to fly it with."""
 
     policy: Any
@@ -116,7 +116,7 @@ def plant_noise_std(plant: str, dt: float, plant_kwargs: dict[str, Any]) -> floa
     return make_plant(plant, dt, **plant_kwargs).noise_std
 
 
-def resolve_flight(args: argparse.Namespace) -> Flight:
+def resolve_flight(args: argparse.Namespace) -> FlightSetup:
     """POLICY ('reference' or a checkpoint/run folder) with the env to fly it on: a
     checkpoint's own training env, unless options given with --override change it."""
     asked = {"plant": args.plant, "a_max": args.a_max, "dt": args.dt,
@@ -129,7 +129,7 @@ def resolve_flight(args: argparse.Namespace) -> Flight:
         if args.noise_std is not None:
             env["plant_kwargs"] = {"noise_std": args.noise_std}
         policy = make_reference(args.reference, a_max=env["a_max"], dt=env["dt"])
-        return Flight(policy, f"reference-{args.reference}", env)
+        return FlightSetup(policy, f"reference-{args.reference}", env)
     path = Path(args.policy)
     if not path.exists():
         raise CliError(f"policy {args.policy!r} is neither 'reference' nor an existing "
@@ -160,10 +160,9 @@ def resolve_flight(args: argparse.Namespace) -> Flight:
     run_name = (path.name if path.is_dir() else
                 f"{path.parent.parent.name}-{path.stem}" if path.parent.name == "checkpoints"
                 else path.stem)
-    agent = run.agent
-    actor = None
-    if agent.comp is not None and agent.beta > 0:
-        from uav_track.training.loop import ActorAlone
+    from uav_track.agents.pair import PolicyPair
 
-        actor = ActorAlone(agent)
-    return Flight(agent, run_name, env, notes, actor)
+    pair = PolicyPair.of(run.agent)
+    # A spent hybrid flies as its actor alone: one flight then says all.
+    actor = pair.actor if pair.beta > 0 else None
+    return FlightSetup(run.agent, run_name, env, notes, actor)

@@ -1,5 +1,5 @@
 """What the figures share: the seeds of one legend label (:class:`_Group`), the Student-t band
-over seeds (:func:`mean_ci`), aligning runs on one x grid, axis ranges, styles and legends."""
+over seeds (:func:`mean_band`), aligning runs on one x grid, axis ranges, styles and legends."""
 
 from __future__ import annotations
 
@@ -53,7 +53,7 @@ def _t_central(theta: float, df: int) -> float:
     return s * total
 
 
-def mean_ci(samples: np.ndarray, level: float = CI_LEVEL) -> tuple[np.ndarray, np.ndarray | None]:
+def mean_band(samples: np.ndarray, level: float = CI_LEVEL) -> tuple[np.ndarray, np.ndarray | None]:
     """Mean over axis 0 (the seeds) and the half-width of its Student-t interval,
     ``t_{(1+level)/2, n-1} * s / sqrt(n)`` with ``s`` the sample standard deviation
     (ddof=1); the half-width is None for a single seed (no interval to draw)."""

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_track.atomic import atomic_path
-from uav_track.viz.figure_parts import (  # noqa: F401  (mean_ci, student_t_quantile: public)
+from uav_track.viz.figure_parts import (  # noqa: F401  (mean_band, student_t_quantile: public)
     BAND_ALPHA,
     CI_LEVEL,
     EARLY_SUFFIX,
@@ -38,7 +38,7 @@ from uav_track.viz.figure_parts import (  # noqa: F401  (mean_ci, student_t_quan
     _Range,
     _style,
     _t_central,
-    mean_ci,
+    mean_band,
     student_t_quantile,
 )
 from uav_track.viz.logs import read_log, read_metrics_csv  # noqa: F401  (the figures' inputs)
@@ -146,7 +146,7 @@ def _draw(ax, groups: Sequence[_Group], get: Getter, rng: _Range | None = None, 
     for g in groups:
         if g.runs:
             x, stack = _align(*zip(*(get(r) for r in g.runs), strict=True))
-            mean, half = mean_ci(stack)
+            mean, half = mean_band(stack)
             ax.plot(x, mean, color=g.color, linewidth=linewidth, label=g.run_label, **g.style)
             if half is not None:
                 lo, hi = mean - half, mean + half

@@ -16,7 +16,7 @@ from uav_track.viz.figure_parts import (
     _legend,
     _Range,
     _style,
-    mean_ci,
+    mean_band,
 )
 
 # A failure that ends within this fraction of the run's longest episode, or any one-step
@@ -87,7 +87,7 @@ def reward_figure(plt, groups: Sequence[_Group]):
         odd = odd > 0.5
         window = smoothing_window(len(x))
         smooth = np.stack([moving_average(y, window, ~o) for y, o in zip(raw, odd, strict=True)])
-        mean, half = mean_ci(smooth)
+        mean, half = mean_band(smooth)
         raw_mean = raw.mean(axis=0)
         ax.plot(x, raw_mean, color=g.color, linewidth=0.7, alpha=0.3, gid=f"raw:{g.label}",
                 label="_nolegend_")
