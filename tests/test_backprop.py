@@ -84,8 +84,13 @@ def assert_same_training(a, b, n: int = 40) -> None:
     np.testing.assert_array_equal(a.act(np.stack([obs, -obs])), b.act(np.stack([obs, -obs])))
 
 
-@pytest.mark.parametrize("variant", list(VARIANTS))
-@pytest.mark.parametrize("algo", ALGOS)
+# Variants whose extra options are C-Net options: QAC and DDPG, which have none, train with
+# them bit for bit as with the variant without them, so they run on CQAC and CDDPG only.
+CNET_ONLY = {"add+q_gradient": "default", "action_smoothness+through_comp": "action_smoothness"}
+
+
+@pytest.mark.parametrize(("algo", "variant"), [(a, v) for v in VARIANTS for a in ALGOS
+                                               if a in ("cqac", "cddpg") or v not in CNET_ONLY])
 def test_fast_backend_equals_autograd_backend_bit_for_bit(algo, variant):
     fast, ref = (make_agent(algo, b, **VARIANTS[variant]) for b in ("fast", "autograd"))
     assert (fast.backend.name, ref.backend.name) == ("fast", "autograd")

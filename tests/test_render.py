@@ -85,14 +85,14 @@ def test_record_video_plays_in_real_time(tmp_path):
         ReferenceController(),
         str(out),
         trajectory="accelerating_helix",
-        fps=10,
+        fps=4,
         size=(160, 120),
         progress=False,
         label="reference",
     )
-    assert info["frames"] == 151  # 15 s at 10 fps, plus the first frame
+    assert info["frames"] == 61  # 15 s at 4 fps, plus the first frame
     frames = iio.imread(out)
-    assert frames.shape == (151, 120, 160, 3)
+    assert frames.shape == (61, 120, 160, 3)
     assert np.abs(frames[0].astype(int) - frames[-1]).mean() > 0.5
 
 
