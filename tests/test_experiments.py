@@ -411,6 +411,7 @@ def test_reproduction_covers_the_ladder_and_keeps_the_two_plant_runs():
         ex.reproduce_seeds({"moon": 1})
 
 
+@pytest.mark.slow  # a compare grid on the quadrotor, through the CLI
 def test_cross_plant_flight_takes_only_the_options_of_its_plant(tmp_path):
     # drag_coeff is a quadrotor option: the point-mass flight of the same agent leaves it out
     # (it used to fail with "unexpected keyword argument" and show an error cell).

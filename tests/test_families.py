@@ -70,6 +70,7 @@ def test_every_shape_is_drawn_at_its_rate(draws):
         assert abs(share - TRAINING_FAMILY[name][1]) < 0.04, (cls, share)
 
 
+@pytest.mark.slow  # the 2000 draws sampled at 6001 times each (the peaks fixture)
 def test_every_draw_stays_inside_the_envelope_and_the_box(draws, peaks):
     assert all(d.duration >= TRAINING_DURATION - 1e-9 for d in draws)
     v, a, pmin, pmax = peaks.T

@@ -221,7 +221,7 @@ def test_checkpoint_names_the_schedule_only_when_on():
 
 
 # ------------------------------------------------------------------------------ training
-@pytest.mark.parametrize("num_envs", [1, 2])
+@pytest.mark.parametrize("num_envs", [1, pytest.param(2, marks=pytest.mark.slow)])
 def test_schedule_trains_and_resumes_through_the_training_loop(num_envs, tmp_path):
     def cfg(run_dir):
         return default_config("cddpg", agent={**TINY_AGENT, "lr_decay_steps": 200,

@@ -117,6 +117,7 @@ def test_parallel_training_writes_runs_and_is_deterministic(tmp_path):
     assert read_csv(tmp_path / "a/eval_metrics.csv") == read_csv(tmp_path / "b/eval_metrics.csv")
 
 
+@pytest.mark.slow  # the development lane keeps test_training's parallel quadrotor resume
 def test_parallel_resume_matches_an_uninterrupted_run(tmp_path):
     full = train(vec(tmp_path / "full"))
     train(vec(tmp_path / "cut"), stop_after=500)  # last checkpoint at step 400
