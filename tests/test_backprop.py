@@ -89,7 +89,14 @@ def assert_same_training(a, b, n: int = 40) -> None:
 CNET_ONLY = {"add+q_gradient": "default", "action_smoothness+through_comp": "action_smoothness"}
 
 
-@pytest.mark.parametrize(("algo", "variant"), [(a, v) for v in VARIANTS for a in ALGOS
+def _lane(algo: str, variant: str, *args):
+    """The development lane runs every agent at the defaults and every variant on CDDPG (the
+    agent with every net); the other pairs are slow-marked, run in the full suite."""
+    marks = () if algo == "cddpg" or variant in ("default", "td3") else pytest.mark.slow
+    return pytest.param(algo, variant, *args, marks=marks)
+
+
+@pytest.mark.parametrize(("algo", "variant"), [_lane(a, v) for v in VARIANTS for a in ALGOS
                                                if a in ("cqac", "cddpg") or v not in CNET_ONLY])
 def test_fast_backend_equals_autograd_backend_bit_for_bit(algo, variant):
     fast, ref = (make_agent(algo, b, **VARIANTS[variant]) for b in ("fast", "autograd"))
@@ -106,8 +113,8 @@ TD3_VARIANTS = {"td3": {"twin_critics": True, "target_noise": 0.2, "policy_delay
                                     "lr_decay_steps": 600, "lr_end_factor": 0.2}}
 
 
-@pytest.mark.parametrize("variant", list(TD3_VARIANTS))
-@pytest.mark.parametrize("algo", ["ddpg", "cddpg"])
+@pytest.mark.parametrize(("algo", "variant"), [_lane(a, v) for v in TD3_VARIANTS
+                                               for a in ("ddpg", "cddpg")])
 def test_fast_backend_equals_autograd_backend_with_td3_options(algo, variant):
     fast, ref = (make_agent(algo, b, **TD3_VARIANTS[variant]) for b in ("fast", "autograd"))
     assert (fast.backend.name, ref.backend.name) == ("fast", "autograd")

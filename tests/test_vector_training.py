@@ -105,6 +105,7 @@ def test_parallel_exploration_draws_one_noise_row_per_env():
         agent.set_num_envs(0)
 
 
+@pytest.mark.slow  # two 4-env runs; the lane keeps the CLI's parallel run
 def test_parallel_training_writes_runs_and_is_deterministic(tmp_path):
     a = train(vec(tmp_path / "a", seed=3))
     train(vec(tmp_path / "b", seed=3))
