@@ -91,7 +91,7 @@ def _resumes(spec: RunSpec) -> bool:
         saved = type(config).from_dict(saved).to_dict()
     except (TypeError, ValueError, KeyError, AttributeError):
         return False
-    return saved == json.loads(json.dumps(config.to_dict()))
+    return json.loads(json.dumps(saved)) == json.loads(json.dumps(config.to_dict()))
 
 
 def _fit(spec: RunSpec, resume: bool, lock: Any) -> Any:
