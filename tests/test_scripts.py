@@ -27,6 +27,7 @@ def run(script: str, *args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=300)
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_bench_parallel_writes_one_row_per_case(tmp_path):
     out = tmp_path / "p.json"
     res = run("bench_parallel.py", "--steps", "64", "--warmup", "64", "--algos", "ddpg",
@@ -38,6 +39,7 @@ def test_bench_parallel_writes_one_row_per_case(tmp_path):
     assert all(r["ms_per_env_step"] > 0 and r["env_steps_per_s"] > 0 for r in rows)
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_bench_update_times_every_path(tmp_path):
     out = tmp_path / "u.json"
     res = run("bench_update.py", "--reps", "2", "--repeats", "1", "--algos", "ddpg",
@@ -50,6 +52,7 @@ def test_bench_update_times_every_path(tmp_path):
     assert all(r["ms_per_update"] > 0 for r in rows)
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_time_to_accuracy_with_parallel_envs_and_the_actor_alone(tmp_path):
     out = tmp_path / "t.json"
     res = run("time_to_accuracy.py", "--seeds", "0", "--eval-every", "200", "--max-steps",
@@ -76,6 +79,7 @@ def test_agent_sweep_refuses_a_run_folder_of_another_budget(tmp_path):
     assert "total_steps=999" in res.stderr and "another --out" in res.stderr
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_agent_sweep_reports_the_actor_alone_beside_the_agent(tmp_path):
     doc = tmp_path / "sweep.md"
     res = run("agent_sweep.py", "--steps", "400", "--seeds", "0", "--algos", "cddpg",
@@ -89,6 +93,7 @@ def test_agent_sweep_reports_the_actor_alone_beside_the_agent(tmp_path):
     assert f"{row['actor_final_err']:.3f}" in line and line.endswith(f"{row['final_err']:.3f} |")
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_references(tmp_path):
     out, doc = tmp_path / "runs", tmp_path / "docs" / "learning.md"
     res = run("learning_report.py", "--agents", "cddpg", "--seeds", "3", "--steps", "400",
@@ -129,6 +134,7 @@ def test_learning_report_judges_the_actor_alone_beside_the_hybrid_and_the_refere
                                                   ).exists()
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_learning_report_selects_a_snapshot_on_validation_targets_only(tmp_path):
     out = tmp_path / "runs"
     res = run("learning_report.py", "--recipes", "smooth_int_sel", "--agents", "ddpg",
@@ -148,6 +154,7 @@ def test_learning_report_selects_a_snapshot_on_validation_targets_only(tmp_path)
                 != record["flights"]["actor_last"]["helix"]["mean"])
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_bench_loop_times_the_loop_without_updates(tmp_path):
     out = tmp_path / "loop.json"
     res = run("bench_loop.py", "--steps", "50", "--repeats", "2", "--out", str(out))
@@ -157,6 +164,7 @@ def test_bench_loop_times_the_loop_without_updates(tmp_path):
     assert "us per env step" in res.stdout
 
 
+@pytest.mark.slow  # trains or times a script in a subprocess
 def test_actor_bias_probes_bias_and_gain_per_axis(tmp_path):
     out = tmp_path / "bias.json"
     res = run("actor_bias.py", "--steps", "200", "--out", str(out))

@@ -186,6 +186,7 @@ def test_short_training_learns_to_track_the_helix(algo, bound, tmp_path):
 
 
 # ------------------------------------------------------------------ one loop, any plant
+@pytest.mark.slow  # nine seeded trainings; CI runs it
 def test_seeded_results_match_hashes_stored_before_the_task_core(tmp_path):
     """Every configuration the two 0.1 loops supported gives the same metrics and weights
     (the parallel-env cases were re-stored once: their envs now draw from one generator

@@ -29,7 +29,7 @@ before anything is allocated."""
 DEFAULT_OMITTED = ("twin_critics", "target_noise", "target_noise_clip", "policy_delay",
                    "lr_decay_steps", "lr_end_factor", "action_smoothness")
 """Fields a checkpoint leaves out while at their defaults (see ``ActorCriticAgent.state_dict``):
-options added after checkpoints and the seeded hashes (tests/data/seed_hashes.json) were
+options added after checkpoints and the seeded hashes (tests/data/golden.json) were
 stored, so an agent without them saves what it saved before they existed."""
 
 _CHOICES = {
