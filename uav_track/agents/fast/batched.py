@@ -1,10 +1,12 @@
 """K agents of one configuration (the seeds differ) trained together in one process.
 
-A run is a stream of tiny matrix products whose per-call cost dwarfs their arithmetic, so K
-seeds run apart pay that cost K times. Here their weights are stacked along a leading seed
-axis and one batched kernel call per layer serves all K (:mod:`.stacked`), with the same
-bits per seed as K solo :class:`~uav_track.agents.fast.FastUpdate` runs where this torch's
-kernels allow (tests/test_seeds_batched.py).
+K seeds run apart pay every per-call cost (Python, dispatch, the small element-wise and
+bookkeeping ops around each product, the env and buffer calls) K times. Here their weights
+are stacked along a leading seed axis and one batched kernel call per layer serves all K
+(:mod:`.stacked`), with the same bits per seed as K solo
+:class:`~uav_track.agents.fast.FastUpdate` runs (tests/test_seeds_batched.py). The
+products' arithmetic stays K times one seed's: at the default widths it is most of an
+update, which bounds the gain (scripts/bench_seeds.py measures it).
 
 - :class:`BatchedUpdate`: ``FastUpdate``'s schedule and ``DDPGAgent``'s target-net updates
   on stacked nets, one fused Adam call per optimiser; QAC and CQAC likewise.
@@ -28,9 +30,18 @@ from torch.nn import functional as F
 
 import uav_track.agents.fast.kernels as kernels
 from uav_track.agents.base import ActorCriticAgent
-from uav_track.agents.buffer import _FIELDS, Batch
+from uav_track.agents.buffer import Batch
 from uav_track.agents.config import lr_factor
-from uav_track.agents.fast.stacked import Lerp, StackedAdam, backward, dense, forward, rowwise
+from uav_track.agents.fast.stacked import (
+    Lerp,
+    StackedAdam,
+    backward,
+    dense,
+    forward,
+    join,
+    rowwise,
+)
+from uav_track.agents.fast.stacked_buffer import StackedBuffer
 from uav_track.agents.networks import ObsScaler
 from uav_track.agents.update import UpdateBackend
 
@@ -119,8 +130,8 @@ def _adam(opts: Sequence[torch.optim.Adam], params: list[Tensor]) -> StackedAdam
 def _mse_grad(pred: Tensor, target: Tensor) -> Tensor:
     """:func:`.backprop.mse_grad` per seed: its mean divides by one seed's batch."""
     one = torch.ones((), dtype=pred.dtype)
-    return torch.stack([kernels.mse_loss_backward(one, pred[i], target[i], 1)
-                        for i in range(pred.shape[0])])
+    return join([kernels.mse_loss_backward(one, pred[i], target[i], 1)
+                 for i in range(pred.shape[0])])
 
 
 def _neg_mean_grad(q: Tensor) -> Tensor:
@@ -305,57 +316,6 @@ def _get(obj: Any, dotted: str) -> Any:
     for part in dotted.split("."):
         obj = getattr(obj, part)
     return obj
-
-
-class StackedBuffer:
-    """K :class:`~uav_track.agents.buffer.ReplayBuffer` s of one capacity in (K, capacity,
-    dim) arrays; every seed stores one step of its N envs at a time, so the K share their
-    fill level and write position."""
-
-    def __init__(self, k: int, capacity: int, obs_dim: int, act_dim: int) -> None:
-        self.k, self.capacity = k, capacity
-        dims = {"obs": obs_dim, "act": act_dim, "next_obs": obs_dim}
-        self.arrays = {f: np.zeros((k, capacity, dims[f]) if f in dims else (k, capacity),
-                                   np.float32) for f in _FIELDS}
-        self.ptr = self.size = 0
-        self._base = (np.arange(k) * capacity)[:, None]  # row offsets in the flat view
-        self._flat = {f: a.reshape(k * capacity, *a.shape[2:]) for f, a in self.arrays.items()}
-
-    def add_batch(self, values: Sequence[np.ndarray]) -> None:
-        """Store (K, n, ...) fields in ``_FIELDS`` order, as n ``ReplayBuffer.add`` s per seed."""
-        n = values[0].shape[1]
-        idx = (self.ptr + np.arange(n)) % self.capacity
-        keep = slice(max(0, n - self.capacity), n)
-        for f, v in zip(_FIELDS, values, strict=True):
-            self.arrays[f][:, idx[keep]] = v[:, keep]
-        self.ptr = (self.ptr + n) % self.capacity
-        self.size = min(self.size + n, self.capacity)
-
-    def sample(self, batch_size: int, rngs: Sequence[np.random.Generator]) -> Batch:
-        """Seed k's ``ReplayBuffer.sample`` with its generator, all K at once: (K, B, ...)."""
-        if self.size == 0:
-            raise ValueError("cannot sample from an empty replay buffer")
-        idx = np.stack([rng.integers(0, self.size, size=batch_size) for rng in rngs])
-        flat = idx + self._base
-        return Batch(*(torch.from_numpy(self._flat[f][flat]) for f in _FIELDS))
-
-    def latest(self, n: int) -> Batch:
-        """Every seed's ``ReplayBuffer.latest(n)``: (K, n, ...)."""
-        n = min(n, self.size)
-        if n == 0:
-            raise ValueError("the buffer holds no transitions yet")
-        idx = (self.ptr - n + np.arange(n)) % self.capacity
-        return Batch(*(torch.from_numpy(self.arrays[f][:, idx]) for f in _FIELDS))
-
-    def state_dict(self, i: int) -> dict[str, Any]:
-        """Seed ``i``'s ``ReplayBuffer.state_dict()``."""
-        return {"capacity": self.capacity, "ptr": self.ptr, "size": self.size,
-                **{f: self.arrays[f][i, : self.size].copy() for f in _FIELDS}}
-
-    def load(self, i: int, state: dict[str, Any]) -> None:
-        self.ptr, self.size = int(state["ptr"]), int(state["size"])
-        for f in _FIELDS:
-            self.arrays[f][i, : self.size] = state[f]
 
 
 class _Noises:

@@ -43,11 +43,16 @@ def aligned(x: Tensor) -> bool:
     return x.is_contiguous() and x[0].numel() % CHUNK == 0
 
 
+def join(per_seed: Sequence[Tensor]) -> Tensor:
+    """Per-seed results as one (K, ...) tensor (one seed's: a view, no copy)."""
+    return per_seed[0].unsqueeze(0) if len(per_seed) == 1 else torch.stack(per_seed)
+
+
 def seedwise(fn: Callable[..., Tensor], *xs: Tensor) -> Tensor:
     """``fn(*xs)`` on the stack when that is exact per seed (:func:`aligned`), else per seed."""
     if all(aligned(x) for x in xs):
         return fn(*xs)
-    return torch.stack([fn(*(x[i] for x in xs)) for i in range(xs[0].shape[0])])
+    return join([fn(*(x[i] for x in xs)) for i in range(xs[0].shape[0])])
 
 
 def rowwise(fn: Callable[[Tensor], Tensor], x: Tensor) -> Tensor:
@@ -56,7 +61,7 @@ def rowwise(fn: Callable[[Tensor], Tensor], x: Tensor) -> Tensor:
     seed are a multiple of CHUNK."""
     if x.is_contiguous() and x.shape[1] % CHUNK == 0:
         return fn(x)
-    return torch.stack([fn(x[i]) for i in range(x.shape[0])])
+    return join([fn(x[i]) for i in range(x.shape[0])])
 
 
 def split(tensors: Sequence[Tensor]) -> list[Tensor]:
@@ -111,7 +116,9 @@ def gemm_plan(op: str, k: int, m: int, n_in: int, n_out: int, threads: int) -> b
 
 
 def _stacked(op: str, x: Tensor, n_in: int, n_out: int) -> bool:
-    return gemm_plan(op, x.shape[0], x.shape[1], n_in, n_out, torch.get_num_threads())
+    # One seed takes the solo call itself: a batch of one gains nothing from bmm.
+    k = x.shape[0]
+    return k > 1 and gemm_plan(op, k, x.shape[1], n_in, n_out, torch.get_num_threads())
 
 
 def _item(t: Tensor, i: int) -> Tensor:
@@ -140,29 +147,29 @@ def linear(layer: Dense, x: Tensor) -> Tensor:
     n_out, n_in = layer.weight.shape[1:]
     if _stacked("linear", x, n_in, n_out):
         return torch.baddbmm(layer.bias_rows, x, layer.weight_t)
-    return torch.stack([torch.addmm(layer.bias[i], _item(x, i), _item(layer.weight_t, i))
-                        for i in range(x.shape[0])])
+    return join([torch.addmm(layer.bias[i], _item(x, i), _item(layer.weight_t, i))
+                 for i in range(x.shape[0])])
 
 
 def grad_weight(g: Tensor, h: Tensor) -> Tensor:
     """d loss / d W per seed, ``g_k.t().mm(h_k)``: (K, out, in)."""
     if _stacked("grad_weight", h, h.shape[2], g.shape[2]):
         return g.transpose(1, 2).bmm(h)
-    return torch.stack([_item(g, i).t().mm(_item(h, i)) for i in range(g.shape[0])])
+    return join([_item(g, i).t().mm(_item(h, i)) for i in range(g.shape[0])])
 
 
 def grad_bias(g: Tensor) -> Tensor:
     """d loss / d b per seed, ``g_k.sum(0)``: (K, out)."""
     if _stacked("grad_bias", g, 1, g.shape[2]):
         return g.sum(1)
-    return torch.stack([g[i].sum(0) for i in range(g.shape[0])])
+    return join([g[i].sum(0) for i in range(g.shape[0])])
 
 
 def grad_input(g: Tensor, weight: Tensor) -> Tensor:
     """d loss / d x per seed, ``g_k.mm(W_k)``: (K, m, in)."""
     if _stacked("grad_input", g, weight.shape[2], weight.shape[1]):
         return g.bmm(weight)
-    return torch.stack([_item(g, i).mm(_item(weight, i)) for i in range(g.shape[0])])
+    return join([_item(g, i).mm(_item(weight, i)) for i in range(g.shape[0])])
 
 
 def forward(layers: Sequence[Dense], x: Tensor, out: str) -> list[Tensor]:
