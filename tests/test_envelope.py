@@ -118,3 +118,21 @@ def test_the_agent_and_every_reference_share_one_envelope():
     u = pd(obs)
     a = env.envelope.command(u)
     np.testing.assert_allclose(a, [env.envelope.horizontal_max, 0, 0], atol=1e-5)
+
+
+def test_realistic_flight_defaults_to_the_airframe_envelope_and_older_rungs_keep_the_box():
+    import gymnasium as gym
+
+    import uav_track  # noqa: F401  (registers the ids)
+    from uav_track.envs import EnvConfig, TrackingEnv
+    from uav_track.task.envelope import BoxEnvelope, ThrustEnvelope
+
+    assert EnvConfig(plant="quadrotor_realistic").envelope == "airframe"
+    assert EnvConfig(plant="quadrotor_realistic", envelope="box").envelope == "box"
+    for plant in ("point_mass", "quadrotor_ideal", "quadrotor", "quadrotor_mismatch"):
+        assert EnvConfig(plant=plant).envelope == "box"
+    env = gym.make("UavTrack/QuadrotorRealistic-v1").unwrapped
+    assert isinstance(env.envelope, ThrustEnvelope) and env.envelope_name == "airframe"
+    # A full horizontal command asks for the airframe's 8.2 m/s^2, not the box's 2.
+    assert abs(env.envelope.command(np.array([1.0, 0.0, 0.0]))[0] - 8.23) < 0.01
+    assert isinstance(TrackingEnv(plant="point_mass").envelope, BoxEnvelope)

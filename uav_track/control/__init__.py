@@ -51,13 +51,14 @@ def make_reference(name: str, a_max: float = EnvConfig.a_max, dt: float = EnvCon
 
     The model-based ones (:data:`MODEL_BASED`) read the nominal model of rung ``plant`` built
     with ``plant_kwargs``; they have no default plant, since a wrong one would silently fly a
-    wrong model. ``envelope`` is the env's (:data:`uav_track.task.envelope.ENVELOPES`): on
+    wrong model. ``envelope`` is the env's (:data:`uav_track.task.envelope.ENVELOPES`, or
+    "auto": the env's default on ``plant``): on
     "box" a reference bounds its command in norm at ``a_max``; on "airframe" it saturates in
     the same thrust envelope the agent's action maps into. ``gains`` go to the controller's
     constructor (a ``model=`` replaces the plant's nominal model)."""
-    from uav_track.task.envelope import BoxEnvelope, make_envelope
+    from uav_track.task.envelope import BoxEnvelope, auto_envelope, make_envelope
 
-    bound = make_envelope(envelope, a_max)
+    bound = make_envelope(auto_envelope(plant) if envelope == "auto" else envelope, a_max)
     gains.setdefault("envelope", None if isinstance(bound, BoxEnvelope) else bound)
     if name == "pd":
         return ReferenceController(a_max=a_max, **gains)

@@ -13,7 +13,7 @@ from typing import Any
 from uav_track.config_checks import check_field_types
 from uav_track.names import OBS_MODES, PLANTS, REWARDS, TASKS, canonical
 from uav_track.targets.trajectories import TRAJECTORIES
-from uav_track.task.envelope import ENVELOPES
+from uav_track.task.envelope import ENVELOPES, auto_envelope
 
 # The failure term is the return of staying at the failure's distance forever at this
 # discount: leaving never pays an agent whose own discount is at most it. 0.95 is the
@@ -54,10 +54,12 @@ class EnvConfig:
     """Agent step (s)."""
     a_max: float = 2.0
     """Action scale (m/s^2 per unit of normalised action) of the "box" envelope."""
-    envelope: str = "box"
+    envelope: str = "auto"
     """Actuator envelope (uav_track.task.envelope): "box" (a_max per axis, the paper's) or
     "airframe" (the quadrotor's thrust and tilt limits, the same bound for every
-    reference)."""
+    reference). "auto", the default, is "airframe" on ``quadrotor_realistic`` (realistic
+    flight uses the whole envelope) and "box" on every other rung; a config holds the
+    resolved name."""
     success_radius: float = 0.3
     """Tracking accuracy r (m)."""
     max_episode_steps: int = 400
@@ -73,6 +75,8 @@ class EnvConfig:
         check_field_types(self)
         for name in ("obs_mode", "reward"):  # the 0.1 spellings
             object.__setattr__(self, name, canonical(name, getattr(self, name)))
+        if self.envelope == "auto":
+            object.__setattr__(self, "envelope", auto_envelope(self.plant))
         for name, options in (("plant", PLANTS), ("task", TASKS), ("obs_mode", OBS_MODES),
                               ("reward", REWARDS), ("trajectory", tuple(TRAJECTORIES)),
                               ("envelope", ENVELOPES)):

@@ -31,7 +31,7 @@ from uav_track.task import (
     row_dot,
     track_start,
 )
-from uav_track.task.envelope import make_envelope
+from uav_track.task.envelope import auto_envelope, make_envelope
 from uav_track.task.observation import INTEGRAL_LIMIT, OBS_DIMS
 
 # trajectory=None: the task's own target (the 0.1 default the v0 ids keep).
@@ -153,8 +153,8 @@ class TrackingCore:
         self.plant_name, self.task, self.trajectory_spec = plant, task, trajectory
         self.obs_mode, self.reward_preset = obs_mode, reward
         self.dt, self.a_max = float(dt), float(a_max)
-        self.envelope_name = envelope
-        self.envelope = make_envelope(envelope, self.a_max)
+        self.envelope_name = auto_envelope(plant) if envelope == "auto" else envelope
+        self.envelope = make_envelope(self.envelope_name, self.a_max)
         self.success_radius = float(success_radius)
         self.max_episode_steps = int(max_episode_steps)
         self.catch_distance = (lo, hi)

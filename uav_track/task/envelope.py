@@ -32,6 +32,9 @@ THRUST_MARGIN = 0.8
 # a free-falling vehicle has no attitude authority.
 MIN_THRUST_FRACTION = 0.3
 ENVELOPES = ("box", "airframe")
+# The rungs whose default envelope is the airframe's: realistic flight flies all of it; the
+# older rungs keep the paper's box, bit for bit.
+FULL_ENVELOPE_PLANTS = ("quadrotor_realistic",)
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,11 @@ def airframe_envelope(xml_path: str | None = None, margin: float = THRUST_MARGIN
     f_max = margin * len(params.rotor_xy) * params.thrust_max / params.mass
     return ThrustEnvelope(f_max=f_max, tilt_max=gains.tilt_max,
                           f_min=min_fraction * GRAVITY)
+
+
+def auto_envelope(plant: str | None) -> str:
+    """The envelope an env config's ``"auto"`` means on ``plant`` (None: the box)."""
+    return "airframe" if plant in FULL_ENVELOPE_PLANTS else "box"
 
 
 def make_envelope(name: str, a_max: float) -> BoxEnvelope | ThrustEnvelope:
