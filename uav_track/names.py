@@ -17,6 +17,8 @@ COMPENSATED = ("cqac", "cddpg")
 PLANTS = ("point_mass", "quadrotor_ideal", "quadrotor", "quadrotor_mismatch",
           "quadrotor_realistic")
 QUADROTOR_PLANTS = PLANTS[1:]
+# The rung `train` and `demo` fly without --plant: the project's main plant.
+DEFAULT_PLANT = "quadrotor"
 
 TASKS = ("catch", "track")
 # "zero_inside": the paper's reward, 0 inside the success radius, else minus the distance.

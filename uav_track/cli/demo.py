@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from uav_track.cli.common import CliError, format_metrics, positive_float
-from uav_track.names import ALGORITHMS, PLANTS
+from uav_track.names import ALGORITHMS, DEFAULT_PLANT, PLANTS
 from uav_track.training.presets import QUICK_STEPS
 
 DEMO_STEPS = QUICK_STEPS  # the quick preset's budget
@@ -45,7 +45,8 @@ What the demo prints:
 
 def add_demo_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", default="cddpg", choices=ALGORITHMS, help="default cddpg")
-    p.add_argument("--plant", default="quadrotor", choices=PLANTS, help="default quadrotor")
+    p.add_argument("--plant", default=DEFAULT_PLANT, choices=PLANTS,
+                   help=f"default {DEFAULT_PLANT}")
     p.add_argument("--steps", type=int, default=DEMO_STEPS,
                    help=f"training env steps (default {DEMO_STEPS})")
     p.add_argument("--seed", type=int, default=0, help="default 0")

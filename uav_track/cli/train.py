@@ -11,20 +11,19 @@ from pathlib import Path
 from typing import Any
 
 from uav_track.cli.common import CliError, format_metrics, name_of
-from uav_track.names import ALGORITHMS, OBS_MODES, PLANTS, PRESETS, REWARDS
+from uav_track.names import ALGORITHMS, DEFAULT_PLANT, OBS_MODES, PLANTS, PRESETS, REWARDS
 from uav_track.overrides import scoped, single_overrides, split_key
 
 # flag -> the config key it sets; a flag and a --set (or --config) of the same key conflict.
 _FLAG_KEYS = {"algo": "agent.algo", "plant": "env.plant", "obs_mode": "env.obs_mode",
               "reward": "env.reward", "seed": "seed", "steps": "total_steps",
               "num_envs": "num_envs", "out": "run_dir"}
-# The quadrotor is the project's main plant (the README's default rung).
-_DEFAULTS = {"algo": "cddpg", "plant": "quadrotor", "seed": 0}
+_DEFAULTS = {"algo": "cddpg", "plant": DEFAULT_PLANT, "seed": 0}
 
 
 def add_train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", default=None, choices=ALGORITHMS, help="default cddpg")
-    p.add_argument("--plant", default=None, choices=PLANTS, help="default quadrotor")
+    p.add_argument("--plant", default=None, choices=PLANTS, help=f"default {DEFAULT_PLANT}")
     p.add_argument("--preset", default=None, choices=PRESETS, type=name_of("preset"),
                    help="named training recipe (`uav-track config --presets` lists them; "
                         "default: the best measured one for --algo, log_reward for DDPG and "
