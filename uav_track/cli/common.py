@@ -130,7 +130,8 @@ def resolve_flight(args: argparse.Namespace) -> FlightSetup:
         if args.noise_std is not None:
             env["plant_kwargs"] = {"noise_std": args.noise_std}
         policy = make_reference(args.reference, a_max=env["a_max"], dt=env["dt"],
-                                plant=env["plant"], plant_kwargs=env.get("plant_kwargs"))
+                                plant=env["plant"], plant_kwargs=env.get("plant_kwargs"),
+                                envelope=env["envelope"])
         return FlightSetup(policy, f"reference-{args.reference}", env)
     path = Path(args.policy)
     if not path.exists():

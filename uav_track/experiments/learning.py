@@ -167,7 +167,8 @@ def fly_all(policy: Any, env_kwargs: dict[str, Any]) -> dict[str, dict[str, Any]
 
 def reference_flights(plant: str) -> dict[str, Any]:
     kw = default_config("cddpg", env={"plant": plant}).env.env_kwargs()
-    return {name: fly_all(make_reference(name, a_max=kw["a_max"], dt=kw["dt"]), kw)
+    return {name: fly_all(make_reference(name, a_max=kw["a_max"], dt=kw["dt"],
+                                         envelope=kw["envelope"]), kw)
             for name in ("pd", "pid")}
 
 

@@ -67,5 +67,6 @@ def setup(spec: Any) -> tuple[Any, Any, float]:
     env_cfg = EnvConfig(**{**PRESETS[canonical("preset", spec.preset)], **env,
                            "plant": spec.plant})
     policy = make_reference(ALL_REFERENCES[spec.algo], a_max=env_cfg.a_max, dt=env_cfg.dt,
-                            plant=env_cfg.plant, plant_kwargs=env_cfg.plant_kwargs)
+                            plant=env_cfg.plant, plant_kwargs=env_cfg.plant_kwargs,
+                            envelope=env_cfg.envelope)
     return policy, env_cfg, TrainConfig.eval_settle_time

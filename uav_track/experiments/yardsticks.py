@@ -51,7 +51,7 @@ def fly_one(job: tuple) -> dict[str, Any]:
 
     ref, rung, plant_kwargs, label, trajectory, seed, env = job
     policy = make_reference(ref, a_max=env["a_max"], dt=env["dt"], plant=rung,
-                            plant_kwargs=plant_kwargs)
+                            plant_kwargs=plant_kwargs, envelope=env["envelope"])
     t0 = time.perf_counter()
     res = evaluate(policy, trajectory=trajectory, seed=seed, plant=rung,
                    plant_kwargs=plant_kwargs, **env)
@@ -164,7 +164,9 @@ def markdown_sections(workers: int, flights: Path | None = None,
     from uav_track.names import PLANTS
     from uav_track.progress import progress_bar
 
-    env = {"a_max": EnvConfig.a_max, "dt": EnvConfig.dt, "obs_mode": "error"}
+    # The box on every rung, realistic flight's default airframe envelope included: one
+    # envelope down the ladder, so the rungs' columns differ by their physics alone.
+    env = {"a_max": EnvConfig.a_max, "dt": EnvConfig.dt, "obs_mode": "error", "envelope": "box"}
     bar = progress_bar(total=0, desc="flights", unit="flight")
 
     def tick(done: int, total: int) -> None:
