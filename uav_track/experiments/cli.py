@@ -12,10 +12,12 @@ from typing import Any
 from uav_track.experiments.claims import format_verdicts
 from uav_track.experiments.grid import MAX_GRID_RUNS, MAX_STEPS
 from uav_track.experiments.records import RunRecord
+from uav_track.experiments.reference import GRID_REFERENCES
 from uav_track.experiments.reports import REPRODUCE_PLANTS, compare, reproduce
 from uav_track.experiments.runners import BACKENDS
 from uav_track.experiments.tables import summary_text
 from uav_track.names import ALGORITHMS, PLANTS, PRESETS, canonical
+from uav_track.names import REFERENCES as REFERENCE_NAMES
 from uav_track.overrides import parse_overrides
 
 
@@ -75,6 +77,12 @@ def add_cli_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", dest="overrides", action="append", metavar="KEY=VALUE",
                    help="config override, e.g. agent.actor_lr=3e-4 or env.a_max=3; repeat a key "
                    "with other values to add a grid axis")
+    p.add_argument("--references", nargs="*", default=list(GRID_REFERENCES),
+                   choices=REFERENCE_NAMES, metavar="REF",
+                   help=f"classical references flown once per plant, from "
+                        f"{', '.join(REFERENCE_NAMES)} (default: "
+                        f"{' '.join(GRID_REFERENCES)}; mpc needs uav-track[mpc]; none: give "
+                        "the flag alone)")
     _add_backend_args(p, default_out="runs/compare")
     p.set_defaults(func=cmd_compare)
 
@@ -150,7 +158,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     res = compare(args.out, args.algos, args.plants, seeds, args.steps,
                   overrides=parse_overrides(args.overrides), preset=args.preset,
                   backend=args.backend, workers=args.workers, ray_address=args.ray_address,
-                  progress=True)
+                  progress=True, references=args.references)
     print(summary_text(res.rows))
     print(f"{ran_text(res.grid)}; tables in {res.markdown} and {res.csv}")
     return _report_failures(res.grid.failed)

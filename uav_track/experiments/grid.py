@@ -153,11 +153,13 @@ def make_grid(
     eval_every: int | None = None,
     cross_eval: bool = True,
     reference: bool = True,
+    references: Sequence[str] = _reference.GRID_REFERENCES,
 ) -> list[RunSpec]:
     """The runs of algos x plants x seeds x (cartesian product of the override values).
 
     ``overrides`` maps a config key to the list of values to try (one value: fixed for every
-    run). With ``reference`` the two reference controllers are added once per plant (and per
+    run). With ``reference`` the controllers named in ``references`` (default PD+FF and
+    PID+FF; any of ``uav_track.names.REFERENCES``) are added once per plant (and per
     combination of ``env.*`` overrides, the only ones it depends on). With ``cross_eval``
     every policy also flies the helix on the grid's other plants (a one-plant grid: on
     :func:`default_cross_plant`).
@@ -165,6 +167,7 @@ def make_grid(
     out = Path(out_dir).resolve()  # Ray workers do not share our working directory
     _check_names("algo", algos, ALGORITHMS)
     _check_names("plant", plants, PLANTS)
+    ref_algos = _reference.reference_algos(list(references))
     if not seeds:
         raise ValueError("give at least one seed")
     n_combos = math.prod(len(v) if isinstance(v, Sequence) else 1
@@ -202,7 +205,7 @@ def make_grid(
     specs = []
     for plant in plants:
         cross = tuple(p for p in plants if p != plant) or (default_cross_plant(plant),)
-        runs = [(ref, EVAL_SEED, 0, combo, 0) for ref in _reference.REFERENCES
+        runs = [(ref, EVAL_SEED, 0, combo, 0) for ref in ref_algos
                 for combo in (_reference.env_combos(combos) if reference else ())]
         runs += [(algo, seed, total_steps, combo, eval_every)
                  for algo, seed, combo in itertools.product(algos, seeds, combos)]

@@ -25,8 +25,21 @@ REFERENCE_MPC = "reference-mpc"
 ALL_REFERENCES = {REFERENCE: "pd", REFERENCE_PID: "pid", REFERENCE_PID_DRAG_LAG: "pid_drag_lag",
                   REFERENCE_MPC: "mpc"}  # algo -> uav_track.control name, every reference run
 REFERENCES = {algo: ALL_REFERENCES[algo] for algo in (REFERENCE, REFERENCE_PID)}
-"""The references every grid flies. The model-based ones are not among them: the MPC needs
-the extra uav-track[mpc] and spends milliseconds a step solving."""
+"""The references a grid flies unless told (``references=``). The model-based ones are not
+among them: the MPC needs the extra uav-track[mpc] and spends milliseconds a step solving."""
+GRID_REFERENCES = tuple(REFERENCES.values())
+
+
+def reference_algos(names: Sequence[str]) -> dict[str, str]:
+    """The reference runs' algos for control names (``uav_track.names.REFERENCES``), in
+    ``names``' order; a one-line ValueError for an unknown or repeated name."""
+    by_name = {name: algo for algo, name in ALL_REFERENCES.items()}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(f"unknown reference {unknown[0]!r}; choose from {', '.join(by_name)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"repeated references in {list(names)}")
+    return {by_name[n]: n for n in names}
 
 LABELS = {REFERENCE: "PD+FF reference", REFERENCE_PID: "PID+FF reference",
           REFERENCE_PID_DRAG_LAG: "PID+FF+drag/lag reference", REFERENCE_MPC: "MPC reference"}

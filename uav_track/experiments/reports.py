@@ -28,6 +28,7 @@ from uav_track.experiments.figures import grid_figures
 from uav_track.experiments.grid import ACCURACY_RADIUS, EVAL_POINTS, EVAL_SEED, RunSpec, make_grid
 from uav_track.experiments.outputs import GridLock, check_outputs
 from uav_track.experiments.records import BETA_FADED, atomic_write_json
+from uav_track.experiments.reference import GRID_REFERENCES
 from uav_track.experiments.runners import GridResult, run_grid
 from uav_track.experiments.tables import (
     ACTOR_LABEL,
@@ -66,6 +67,7 @@ def compare(
     ray_address: str | None = None,
     progress: bool = False,
     figures: bool = True,
+    references: Sequence[str] = GRID_REFERENCES,
 ) -> CompareResult:
     """Run a grid (see :func:`~uav_track.experiments.grid.make_grid`) and write
     ``results.md``, ``results.csv`` and ``figures/`` into ``out_dir``.
@@ -74,7 +76,7 @@ def compare(
     (:class:`~uav_track.experiments.outputs.GridLock`) until the tables are written: a
     second grid on it fails at once, naming the pid that holds it."""
     specs = make_grid(out_dir, algos, plants, seeds, total_steps, overrides=overrides,
-                      preset=preset)
+                      preset=preset, references=references)
     out = Path(out_dir).resolve()
     check_outputs(out, [s.run_dir for s in specs], files=[out / "results.md", out / "results.csv"],
                   folders=[out / "figures"] if figures else [])
