@@ -6,9 +6,12 @@ Rows (median of ``--repeats`` runs, ``--steps`` agent steps of 0.05 s = 10 physi
 - ``inner loop``: ``AttitudeController.update`` alone, 10 calls per agent step.
 - ``plant ideal``: ``QuadrotorPlant.step`` of rung ``quadrotor_ideal`` under random commands
   (|a_i| <= 2 m/s^2).
-- ``plant realistic``: rung ``quadrotor`` (rotor speeds, drag, retuned inner loop) plus wind,
-  gusts and process noise.
-- ``env ideal`` / ``env realistic``: ``TrackingEnv(plant="quadrotor_ideal" / "quadrotor")``
+- ``plant credible+weather``: rung ``quadrotor`` (rotor speeds, drag, retuned inner loop)
+  plus wind, gusts and process noise.
+- ``plant realistic``: rung ``quadrotor_realistic`` (every modelled effect, Dryden gusts,
+  a per-episode parameter spread, motion-capture sensing).
+- ``env ideal`` / ``env credible`` / ``env realistic``: ``TrackingEnv`` on rungs
+  ``quadrotor_ideal`` / ``quadrotor`` / ``quadrotor_realistic`` (its airframe envelope)
   under random actions (obs, reward, bounds); the realistic one must stay >= 100x real time.
 
 The real-time factor is simulated seconds per wall-clock second. Commands are drawn up front.
@@ -95,9 +98,11 @@ def main() -> None:
         "mj_step": bench_mj_step,
         "inner loop": bench_inner_loop,
         "plant ideal": bench_plant,
-        "plant realistic": lambda s, seed: bench_plant(s, seed, "quadrotor", **WEATHER),
+        "plant credible+weather": lambda s, seed: bench_plant(s, seed, "quadrotor", **WEATHER),
+        "plant realistic": lambda s, seed: bench_plant(s, seed, "quadrotor_realistic"),
         "env ideal": lambda s, seed: bench_env(s, seed, "quadrotor_ideal"),
-        "env realistic": bench_env,
+        "env credible": bench_env,
+        "env realistic": lambda s, seed: bench_env(s, seed, "quadrotor_realistic"),
     }
     rows = []
     for name, fn in cases.items():
@@ -129,10 +134,10 @@ def main() -> None:
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)
     print(f"agent dt {dt} s = {n_sub} physics steps; one core (cpu {pinned})")
-    print(f"{'case':<16} {'steps/s':>9} {'us/step':>8} {'us/phys':>8} {'RTF':>7} {'x mj':>6}")
+    print(f"{'case':<22} {'steps/s':>9} {'us/step':>8} {'us/phys':>8} {'RTF':>7} {'x mj':>6}")
     for r in rows:
         print(
-            f"{r['case']:<16} {r['agent_steps_per_s']:>9.0f} {r['us_per_agent_step']:>8.1f} "
+            f"{r['case']:<22} {r['agent_steps_per_s']:>9.0f} {r['us_per_agent_step']:>8.1f} "
             f"{r['us_per_physics_step']:>8.2f} {r['real_time_factor']:>7.0f} "
             f"{r['cost_vs_mj_step']:>6.2f}"
         )
