@@ -14,6 +14,7 @@ from uav_track.config_checks import check_field_types
 from uav_track.names import OBS_MODES, PLANTS, REWARDS, TASKS, canonical
 from uav_track.targets.trajectories import TRAJECTORIES
 from uav_track.task.envelope import ENVELOPES, auto_envelope
+from uav_track.task.observation import check_action_history
 
 # The failure term is the return of staying at the failure's distance forever at this
 # discount: leaving never pays an agent whose own discount is at most it. 0.95 is the
@@ -24,7 +25,7 @@ from uav_track.task.envelope import ENVELOPES, auto_envelope
 DEFAULT_FAILURE_GAMMA = 0.95
 
 FLIGHT_FIELDS = ("plant", "obs_mode", "dt", "a_max", "success_radius", "plant_kwargs",
-                 "envelope")
+                 "envelope", "action_history")
 """The fields that define the env a trained policy flies (:meth:`EnvConfig.env_kwargs`):
 what evaluate, eval, video and the grids take from a run's config."""
 FLIGHT_START = {"init_pos_std": 0.0, "time_limit": None}
@@ -70,6 +71,10 @@ class EnvConfig:
     """Task "catch": range of start distances from the target (m)."""
     plant_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra plant arguments (e.g. {"noise_std": 0.05} for the point mass)."""
+    action_history: int = 0
+    """Past actions the observation ends with (0-10; 0: none): the last k normalised
+    actions applied, newest first, which sensing latency makes informative
+    (uav_track.task.observation)."""
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -83,6 +88,7 @@ class EnvConfig:
             if getattr(self, name) not in options:
                 raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r}; choose one of "
                                  f"{', '.join(options)}")
+        check_action_history(self.action_history, "EnvConfig.action_history")
         if self.max_episode_steps < 1:
             raise ValueError("EnvConfig.max_episode_steps must be >= 1, got "
                              f"{self.max_episode_steps!r}")

@@ -32,7 +32,7 @@ from uav_track.task import (
     track_start,
 )
 from uav_track.task.envelope import auto_envelope, make_envelope
-from uav_track.task.observation import INTEGRAL_LIMIT, OBS_DIMS
+from uav_track.task.observation import INTEGRAL_LIMIT, check_action_history, observation_dim
 
 # trajectory=None: the task's own target (the 0.1 default the v0 ids keep).
 DEFAULT_TRAJECTORY = {"catch": "random_helix", "track": "helix"}
@@ -103,6 +103,7 @@ class TrackingCore:
         time_limit: int | str | None = SAME_AS_MAX_STEPS,
         failure_penalty_gamma: float | None = DEFAULT_FAILURE_GAMMA,
         envelope: str = _D.envelope,
+        action_history: int = _D.action_history,
         batched: bool = True,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
@@ -112,6 +113,7 @@ class TrackingCore:
         check_env_sizes(int(num_envs), plant)  # before anything is allocated
         check_name("task", task)
         obs_mode = check_name("obs_mode", obs_mode)
+        action_history = check_action_history(action_history)
         reward = check_name("reward", reward, "reward preset")
         for name, value in (("dt", dt), ("a_max", a_max), ("success_radius", success_radius)):
             if not (isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -166,8 +168,9 @@ class TrackingCore:
         self.failure_penalty_gamma = (None if failure_penalty_gamma is None
                                       else float(failure_penalty_gamma))
         self.plants = make_plant_batch(plant, n, self.dt, self.plant_kwargs, batched)
-        self.obs_low, self.obs_high = observation_bounds(obs_mode)
-        self.obs_dim = OBS_DIMS[obs_mode]
+        self.action_history = action_history
+        self.obs_low, self.obs_high = observation_bounds(obs_mode, action_history)
+        self.obs_dim = observation_dim(obs_mode, action_history)
 
         self.targets = TargetBatch(n)
         self.rngs: list[np.random.Generator | None] = [None] * n
@@ -182,6 +185,8 @@ class TrackingCore:
         self.last_d = np.zeros(n)
         # obs_mode "error_integral": int (p* - p) dt of the observed error, per env.
         self.integral = np.zeros((n, 3))
+        # action_history k: the last k applied actions per env, newest first, (n, 3k).
+        self.past_actions = np.zeros((n, 3 * action_history))
 
     # ------------------------------------------------------------------ episodes
     def seed(self, i: int, seed: int | None) -> None:
@@ -227,6 +232,7 @@ class TrackingCore:
         draws = self.plants.reset(i, p0, np.zeros(3), rng)
         self.integral = self.integral.copy()  # step() may have handed the old one out
         self.integral[i] = 0.0
+        self.past_actions[i] = 0.0  # never handed out: observe() concatenates a copy
         self.started[i], self.ended[i] = True, False
         return draws
 
@@ -258,7 +264,7 @@ class TrackingCore:
             e = np.where(np.isfinite(e), e, 0.0)
             self.integral = np.clip(self.integral + e, -INTEGRAL_LIMIT, INTEGRAL_LIMIT)
         obs = observe(self.obs_mode, p_obs, v_obs, tp, tv, ta, self.obs_low, self.obs_high,
-                      self.integral)
+                      self.integral, self.past_actions if self.action_history else None)
         err = tp - p
         return {"obs": obs, "time": t, "error": err, "distance": np.sqrt(row_dot(err)),
                 "velocity_error": tv - v}
@@ -277,6 +283,10 @@ class TrackingCore:
             raise RuntimeError(f"env(s) {np.flatnonzero(ended).tolist()} ended "
                                "(terminated or truncated): reset before stepping again")
         plant_infos = self.plants.step(self.envelope.command(u), active)
+        if self.action_history:
+            shifted = np.concatenate((u, self.past_actions[:, :-3]), axis=1)
+            self.past_actions = (shifted if active is None
+                                 else np.where(active[:, None], shifted, self.past_actions))
         if active is None:
             self.steps += 1
         else:
@@ -323,21 +333,30 @@ class TrackingCore:
     def state_dict(self) -> dict[str, Any]:
         """Copies of everything a step reads: restoring it into a core built with the same
         arguments continues bit-identically (the plants are pickled whole)."""
-        return copy.deepcopy({
+        state = {
             "num_envs": self.num_envs, "rngs": self.rngs, "targets": self.targets,
             "steps": self.steps, "max_steps": self.max_steps, "started": self.started,
             "ended": self.ended, "integral": self.integral,
             "plants": self.plants, "last": (self.last_obs, self.last_err, self.last_ev,
-                                            self.last_d)})
+                                            self.last_d)}
+        if self.action_history:  # only then: an env without one saves what it always did
+            state["past_actions"] = self.past_actions
+        return copy.deepcopy(state)
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         if not isinstance(state, dict) or state.get("num_envs") != self.num_envs:
             found = state.get("num_envs") if isinstance(state, dict) else type(state).__name__
             raise ValueError(f"env state is for {found} envs, this env has {self.num_envs}")
+        # A state without past actions is of an env that observed none.
+        past = state.get("past_actions", np.zeros((self.num_envs, 0)))
+        if np.shape(past) != self.past_actions.shape:
+            raise ValueError(f"env state holds {np.shape(past)[-1] // 3} past actions per env, "
+                             f"this env observes {self.action_history} (action_history)")
         state = copy.deepcopy(state)
         self.rngs, self.targets, self.plants = state["rngs"], state["targets"], state["plants"]
         self.steps, self.max_steps = state["steps"], state["max_steps"]
         self.started, self.ended = state["started"], state["ended"]
         # States saved before the integral existed carry none: they never used it.
         self.integral = state.get("integral", np.zeros((self.num_envs, 3)))
+        self.past_actions = state.get("past_actions", self.past_actions)
         self.last_obs, self.last_err, self.last_ev, self.last_d = state["last"]

@@ -55,6 +55,14 @@ class TrackingEnv(gym.Env):
     | 6-8   | target velocity v*       | m/s   |
     | 9-11  | target acceleration a*   | m/s^2 |
 
+    ``obs_mode="error_integral"`` (15-D): ``error`` and the integral of p* - p (m s).
+
+    ``action_history=k`` (0-10, default 0: none) appends to any layout the last k normalised
+    actions the env applied (as clipped to [-1, 1]), newest first: entries ``d + 3j`` to
+    ``d + 3j + 2`` hold the action of j + 1 steps ago (d the layout's size), zeros before
+    the episode has had that many steps. With delayed sensing they show the commands the
+    observation does not reflect yet.
+
     Bounds are finite but wide (positions within 20 m of the box, speeds below 50 m/s);
     observations are clipped to them, which only a step that ends the episode can reach.
 
@@ -111,7 +119,7 @@ class TrackingEnv(gym.Env):
       catch, the paper's "helix" for track.
     - ``obs_mode``: "state", "error" (default) or "error_integral". ``reward``:
       "zero_inside", "dense" (default), "precise" or "log". (The 0.1 spellings "paper" are
-      accepted for one release.)
+      accepted for one release.) ``action_history``: past actions observed (above).
     - ``dt``: agent step (s, default 0.05), smaller than the trajectory's duration (reset
       refuses a target it cannot fly one whole step of). ``a_max``: action scale (m/s^2,
       default 2).
@@ -175,6 +183,7 @@ class TrackingEnv(gym.Env):
         c = self.core
         for name in TASK_ATTRIBUTES:
             setattr(self, name, getattr(c, name))
+        self.action_history = c.action_history
         self.plant = c.plants.plants[0]
         self.render_mode = render_mode
         self.render_size = (width, height)

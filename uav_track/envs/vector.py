@@ -57,6 +57,7 @@ class TrackingVectorEnv(VectorEnv):
         self.num_envs = c.num_envs
         for name in TASK_ATTRIBUTES:
             setattr(self, name, getattr(c, name))
+        self.action_history = c.action_history
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         self.single_observation_space = spaces.Box(
             c.obs_low.astype(np.float32), c.obs_high.astype(np.float32), dtype=np.float32)
