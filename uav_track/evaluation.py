@@ -19,6 +19,7 @@ import numpy as np
 from uav_track.atomic import atomic_path, write_json
 from uav_track.envs import FLIGHT_FIELDS, FLIGHT_START, EnvConfig, TrackingEnv
 from uav_track.targets.trajectories import Trajectory
+from uav_track.task.observation import OBS_DIMS, action_history_of
 
 Policy = Callable[[np.ndarray], np.ndarray]
 
@@ -56,7 +57,15 @@ class EvalResult:
 
 
 def as_policy(policy: Any) -> Policy:
-    """Accept a callable obs -> action, or any object with ``act(obs, explore=False)``."""
+    """Accept a callable obs -> action, or any object with ``act(obs, explore=False)``. A
+    classical reference (:mod:`uav_track.control`) reads its layout alone, so it is handed
+    the observation's leading entries: it flies an env with an action history as without."""
+    from uav_track.control import ReferenceController
+    from uav_track.control.mpc import MPCReference
+
+    if isinstance(policy, (ReferenceController, MPCReference)):
+        width = OBS_DIMS[policy.obs_mode]
+        return lambda obs: policy.act(obs[..., :width], explore=False)
     if hasattr(policy, "act"):
         return lambda obs: policy.act(obs, explore=False)
     if callable(policy):
@@ -64,12 +73,25 @@ def as_policy(policy: Any) -> Policy:
     raise TypeError(f"policy must be callable or have .act(obs, explore), got {type(policy)}")
 
 
+def declared_action_history(policy: Any) -> int | None:
+    """The past actions an agent's observations carry (read from its observation bounds),
+    or None for a policy that declares none (an :class:`~uav_track.agents.pair.ActorAlone`
+    declares its agent's)."""
+    owner = getattr(policy, "agent", policy)
+    low, high = getattr(owner, "obs_low", None), getattr(owner, "obs_high", None)
+    mode = getattr(getattr(owner, "config", None), "obs_mode", None)
+    if low is None or high is None or mode not in OBS_DIMS:
+        return None
+    return action_history_of(mode, low, high)
+
+
 def flight_env(policy: Any, trajectory: str | Trajectory = "helix", **env_kwargs: Any
                ) -> TrackingEnv:
     """The env a flight of ``policy`` along ``trajectory`` flies: ``env_kwargs`` (plant, dt,
     a_max, plant_kwargs, render options, ...) over :data:`FLIGHT_TASK`. If the policy
     declares an ``obs_mode`` (the reference controller, an agent) it is used unless
-    ``env_kwargs`` gives one; a conflict raises ``ValueError``."""
+    ``env_kwargs`` gives one; so is an agent's action history
+    (:func:`declared_action_history`); a conflict raises ``ValueError``."""
     declared = getattr(policy, "obs_mode", None)
     if declared is None and hasattr(policy, "config"):
         declared = getattr(policy.config, "obs_mode", None)
@@ -79,6 +101,11 @@ def flight_env(policy: Any, trajectory: str | Trajectory = "helix", **env_kwargs
                 f"the policy reads obs_mode={declared!r} but obs_mode={env_kwargs['obs_mode']!r} "
                 "was asked for"
             )
+    history = declared_action_history(policy)
+    if history is not None and env_kwargs.setdefault("action_history", history) != history:
+        raise ValueError(f"the policy reads action_history={history} (its observations' past "
+                         f"actions) but action_history={env_kwargs['action_history']!r} was "
+                         "asked for")
     if env_kwargs.get("task", FLIGHT_TASK["task"]) != FLIGHT_TASK["task"]:
         raise ValueError("evaluation flies task 'track'; do not pass another task")
     return TrackingEnv(trajectory=trajectory, **{**FLIGHT_TASK, **env_kwargs})
