@@ -21,6 +21,7 @@ process at a time owns a run folder (:class:`~uav_track.training.files.RunLock`)
 
 Everything written beside acting, stepping and updating is a callback
 (:mod:`uav_track.training.callbacks`); ``train(config, callbacks=[...])`` adds more.
+:func:`uav_track.training.many.train_many` drives K such loops, K seeds, from one process.
 """
 
 from __future__ import annotations
@@ -150,13 +151,19 @@ def train_step(agent: ActorCriticAgent, env: Any, obs: np.ndarray) -> tuple:
     Returns ``(next_obs, reward, terminated, truncated, info)``."""
     actions = agent.explore_env(obs)
     next_obs, reward, terminated, truncated, info = env.step(actions)
-    stored_next = next_obs
-    if "final_obs" in info:
-        stored_next = next_obs.copy()
-        for i in np.flatnonzero(info["_final_obs"]):
-            stored_next[i] = info["final_obs"][i]
-    agent.observe_env(obs, actions, reward, stored_next, terminated, truncated)
+    agent.observe_env(obs, actions, reward, stored_next(next_obs, info), terminated, truncated)
     return next_obs, reward, terminated, truncated, info
+
+
+def stored_next(next_obs: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+    """The next observations a buffer stores for a vector step: where an episode ended, its
+    true last one (``final_obs``), not the next episode's first."""
+    if "final_obs" not in info:
+        return next_obs
+    out = next_obs.copy()
+    for i in np.flatnonzero(info["_final_obs"]):
+        out[i] = info["final_obs"][i]
+    return out
 
 
 def train_and_reset(agent: ActorCriticAgent, env: Any, obs: np.ndarray) -> np.ndarray:
@@ -194,23 +201,29 @@ def train(config: TrainConfig, stop_after: int | None = None, *,
     run_dir = Path(config.run_dir)
     env = make_env(config)  # bad env values fail here, before any file is touched
     check_replaceable(run_dir)  # before the lock file too: a user's folder stays untouched
-    with _holding(run_dir, lock):
+    with holding(run_dir, lock):
         check_replaceable(run_dir)  # again under the lock: another writer may have been first
-        try:
-            # A stale checkpoint from an earlier run here must never be resumed against new CSVs.
-            for name in ("metrics.csv", "eval_metrics.csv", "checkpoints/last.pt"):
-                (run_dir / name).unlink(missing_ok=True)
-            shutil.rmtree(run_dir / "tensorboard", ignore_errors=True)
-            with atomic_path(run_dir / "config.json") as tmp:
-                tmp.write_text(json.dumps(config.to_dict(), indent=2) + "\n")
-        except OSError as e:
-            raise OSError(f"cannot write the run folder {run_dir}: {e.strerror or e}") from e
+        start_run_folder(config, run_dir)
         return _run(config, run_dir, env, checkpoint=None, stop_after=stop_after,
                     callbacks=callbacks)
 
 
+def start_run_folder(config: TrainConfig, run_dir: Path) -> None:
+    """Clear an earlier run's files from ``run_dir`` and write ``config``'s config.json (the
+    caller holds the folder's lock)."""
+    try:
+        # A stale checkpoint from an earlier run here must never be resumed against new CSVs.
+        for name in ("metrics.csv", "eval_metrics.csv", "checkpoints/last.pt"):
+            (run_dir / name).unlink(missing_ok=True)
+        shutil.rmtree(run_dir / "tensorboard", ignore_errors=True)
+        with atomic_path(run_dir / "config.json") as tmp:
+            tmp.write_text(json.dumps(config.to_dict(), indent=2) + "\n")
+    except OSError as e:
+        raise OSError(f"cannot write the run folder {run_dir}: {e.strerror or e}") from e
+
+
 @contextlib.contextmanager
-def _holding(run_dir: Path, lock: RunLock | None) -> Iterator[RunLock]:
+def holding(run_dir: Path, lock: RunLock | None = None) -> Iterator[RunLock]:
     """The run folder's lock for the block: ``lock`` as given (held by the caller, who
     releases it), else one taken here and released after."""
     if lock is not None:
@@ -273,7 +286,7 @@ def resume(run_dir: str | Path, stop_after: int | None = None, *,
     config = read_run_config(run_dir)
     if not (run_dir / "checkpoints" / "last.pt").exists():
         return train(config, stop_after=stop_after, lock=lock, callbacks=callbacks)
-    with _holding(run_dir, lock):
+    with holding(run_dir, lock):
         checkpoint = load_checkpoint(run_dir)
         saved = checkpoint["config"]
         try:  # fields added since the checkpoint was written take their defaults, as here
@@ -289,12 +302,20 @@ def resume(run_dir: str | Path, stop_after: int | None = None, *,
                     callbacks=callbacks)
 
 
-def _start(config: TrainConfig, run_dir: Path, agent: ActorCriticAgent,
-           checkpoint: dict[str, Any] | None) -> LoopState:
-    """The loop's counters: fresh, or the checkpoint's (agent loaded, CSVs cut back to it)."""
-    if checkpoint is None:
-        return LoopState(next_eval=config.eval_every or config.total_steps,
-                         next_checkpoint=config.checkpoint_every or config.total_steps)
+def new_loop(config: TrainConfig, run_dir: Path, agent: Any, env: Any,
+             callbacks: Sequence[Callback]) -> Loop:
+    """A run's :class:`Loop` at its start: counters and sums at zero, ``env`` reset with the
+    run's seed."""
+    n = config.num_envs
+    state = LoopState(next_eval=config.eval_every or config.total_steps,
+                      next_checkpoint=config.checkpoint_every or config.total_steps)
+    obs, _ = env.reset(seed=config.seed)
+    return Loop(config, run_dir, agent, env, state, obs, np.zeros(n), np.zeros(n, np.int64),
+                np.zeros(n), callbacks=list(callbacks))
+
+
+def _restore(run_dir: Path, agent: ActorCriticAgent, checkpoint: dict[str, Any]) -> LoopState:
+    """The checkpoint's counters (agent loaded, CSVs cut back to what it had seen)."""
     with _named_damage(run_dir / "checkpoints" / "last.pt", "agent"):
         agent.load_state_dict(checkpoint["agent"])
     ls = LoopState(**checkpoint["loop"])
@@ -308,62 +329,74 @@ def _run(config: TrainConfig, run_dir: Path, env: Any, checkpoint: dict[str, Any
     torch.set_num_threads(config.torch_threads)
     n = config.num_envs
     agent = make_training_agent(config, env)
-    state = _start(config, run_dir, agent, checkpoint)
+    callbacks = [*builtin(config), *callbacks]
     if checkpoint is None:
-        obs, _ = env.reset(seed=config.seed)
-        sums = np.zeros(n), np.zeros(n, np.int64), np.zeros(n)
+        loop = new_loop(config, run_dir, agent, env, callbacks)
     else:
+        state = _restore(run_dir, agent, checkpoint)
         if checkpoint["complete"]:
-            return _result(run_dir, agent)
+            return run_result(run_dir, agent)
         with _named_damage(run_dir / "checkpoints" / "last.pt", "env"):
             env.load_state_dict(checkpoint["env"])
         obs = checkpoint["obs"].copy()
         sums = tuple(checkpoint[k].copy() for k in ("ep_reward", "ep_steps", "ep_dist"))
-    loop = Loop(config, run_dir, agent, env, state, obs, *sums,
-                callbacks=[*builtin(config), *callbacks])
+        loop = Loop(config, run_dir, agent, env, state, obs, *sums, callbacks=callbacks)
+    state = loop.state
     run_callbacks(loop, "on_start")
     t_start = np.full(n, time.perf_counter())  # wall clock at each env's episode start
     end = config.total_steps if stop_after is None else min(config.total_steps, stop_after)
     go_on = True
     while state.step < end and go_on:
-        obs, reward, terminated, truncated, info = train_step(agent, env, loop.obs)
-        loop.obs, loop.reward, loop.terminated, loop.truncated, loop.info = (
-            obs, reward, terminated, truncated, info)
-        state.step += n
-        loop.ep_reward += reward
-        loop.ep_steps += 1
-        distance = _final(info, "distance")
-        loop.ep_dist += distance
-        loop.done = done = np.flatnonzero(terminated | truncated)
-        now = time.perf_counter()
-        spent = 0.0
-        if len(done):
-            success, failure = _final(info, "success"), _final(info, "failure")
-            for i in done:
-                state.episode += 1
-                steps = loop.ep_steps[i]
-                row = {
-                    # n env steps pass per vector step: wall per env step is elapsed/(steps n).
-                    "episode": state.episode, "reward": loop.ep_reward[i], "steps": int(steps),
-                    "ms_per_step": 1e3 * (now - t_start[i]) / (steps * n),
-                    "total_steps": state.step,
-                    "success": int(bool(success[i]) and failure[i] is None),
-                    "final_distance": distance[i], "mean_distance": loop.ep_dist[i] / steps,
-                    "beta": agent.beta, "noise_sigma": agent.noise.sigma,
-                }
-                t0 = time.perf_counter()
-                loop.log("train", row)
-                spent += time.perf_counter() - t0
-            loop.ep_reward[done], loop.ep_steps[done], loop.ep_dist[done] = 0.0, 0, 0.0
-            t_start[done] = now
-            agent.episode_start(done)
+        transition = train_step(agent, env, loop.obs)
+        spent = record_step(loop, transition, t_start, time.perf_counter(), n)
         took, go_on = run_callbacks(loop, "on_step")
         t_start += spent + took  # ms_per_step is training time: callbacks are left out
     run_callbacks(loop, "on_end", state.step >= config.total_steps)
-    return _result(run_dir, agent)
+    return run_result(run_dir, agent)
 
 
-def _result(run_dir: Path, agent: ActorCriticAgent) -> TrainResult:
+def record_step(loop: Loop, transition: tuple, t_start: np.ndarray, now: float,
+                width: int) -> float:
+    """The loop's bookkeeping after a vector step of its env (``transition``: what
+    :func:`train_step` returned, the agent updated): counters, episode sums, a row for every
+    finished episode (logged to the callbacks) and its noise restarted. ``t_start``: each
+    env's wall clock at its episode's start (reset here where one ended, at ``now``);
+    ``width``: env steps the process took in that vector step, so ms_per_step is wall time
+    per env step. Returns the wall time the rows' callbacks took."""
+    _, reward, terminated, truncated, info = transition
+    state, agent = loop.state, loop.agent
+    loop.obs, loop.reward, loop.terminated, loop.truncated, loop.info = transition
+    state.step += loop.config.num_envs
+    loop.ep_reward += reward
+    loop.ep_steps += 1
+    distance = _final(info, "distance")
+    loop.ep_dist += distance
+    loop.done = done = np.flatnonzero(terminated | truncated)
+    spent = 0.0
+    if len(done):
+        success, failure = _final(info, "success"), _final(info, "failure")
+        for i in done:
+            state.episode += 1
+            steps = loop.ep_steps[i]
+            row = {
+                "episode": state.episode, "reward": loop.ep_reward[i], "steps": int(steps),
+                "ms_per_step": 1e3 * (now - t_start[i]) / (steps * width),
+                "total_steps": state.step,
+                "success": int(bool(success[i]) and failure[i] is None),
+                "final_distance": distance[i], "mean_distance": loop.ep_dist[i] / steps,
+                "beta": agent.beta, "noise_sigma": agent.noise.sigma,
+            }
+            t0 = time.perf_counter()
+            loop.log("train", row)
+            spent += time.perf_counter() - t0
+        loop.ep_reward[done], loop.ep_steps[done], loop.ep_dist[done] = 0.0, 0, 0.0
+        t_start[done] = now
+        agent.episode_start(done)
+    return spent
+
+
+def run_result(run_dir: Path, agent: ActorCriticAgent) -> TrainResult:
+    """The TrainResult of ``agent``'s run: its rows as ``run_dir``'s CSVs hold them."""
     def parse(rows: list[dict[str, str]]) -> list[dict[str, Any]]:
         return [{k: float(v) for k, v in r.items()} for r in rows]
 

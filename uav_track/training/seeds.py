@@ -30,7 +30,7 @@ from uav_track.training.config import TrainConfig
 from uav_track.training.loop import make_env, make_training_agent, train_and_reset
 
 
-def _check_seeds(seeds: Sequence[int]) -> list[int]:
+def check_seeds(seeds: Sequence[int]) -> list[int]:
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("give at least one seed")
@@ -63,7 +63,7 @@ def train_seeds(config: TrainConfig, seeds: Sequence[int],
     """Train ``config`` with every seed in ``seeds`` for ``steps`` env steps each (default
     ``config.total_steps``; rounded up to a multiple of num_envs, as a run is), in one
     process on ``config.torch_threads`` threads. ``batch.agent(k)`` is seed k's agent."""
-    seeds = _check_seeds(seeds)
+    seeds = check_seeds(seeds)
     steps = config.total_steps if steps is None else int(steps)
     if steps < 1:
         raise ValueError(f"steps must be a positive number of env steps, got {steps}")
@@ -168,7 +168,7 @@ def time_mode(config: TrainConfig, seeds: Sequence[int], steps: int, mode: str,
     """(wall seconds, CPU seconds of each process's training) to train every seed in
     ``seeds`` for ``steps`` env steps the way ``mode`` says (:data:`MODES`); each case in
     fresh worker processes."""
-    seeds = _check_seeds(seeds)
+    seeds = check_seeds(seeds)
     one = dataclasses.replace(config, torch_threads=1)
     if mode == "solo":
         jobs = [(timed_solo, (dataclasses.replace(one, seed=s), steps)) for s in seeds]
