@@ -7,6 +7,7 @@ import ast
 import dataclasses
 import inspect
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,14 @@ def add_train_args(p: argparse.ArgumentParser) -> None:
                         "default: the best measured one for --algo, log_reward for DDPG and "
                         "CDDPG); flags and --set apply on top")
     p.add_argument("--seed", type=int, default=None, help="seeds env and agent (default 0)")
+    p.add_argument("--seeds", type=seed_spec, default=None, metavar="SPEC",
+                   help="train K seeds of one configuration in one process, their agents "
+                        "updated together in one batch: SPEC 0-4 (0 to 4) or 0,2,5. Each seed "
+                        "writes its own ordinary run folder, runs/<algo>-<plant>-seed<k> (with "
+                        "--out DIR: DIR/seed<k>), with the files and numbers its solo run "
+                        "(--seed k) writes, the ms_per_step column aside; every algorithm "
+                        "batches, QAC and CQAC too. No batched resume: each folder continues "
+                        "alone with --resume DIR. Not with --seed or --resume")
     p.add_argument("--steps", type=int, default=None,
                    help="env steps to train (default: the preset's)")
     p.add_argument("--obs-mode", choices=OBS_MODES, default=None, type=name_of("obs_mode"),
@@ -42,7 +51,8 @@ def add_train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=None, metavar="FILE",
                    help="start from this config.json (flags and --set apply on top)")
     p.add_argument("--out", type=Path, default=None,
-                   help="run folder (default runs/<algo>-<plant>-seed<seed>)")
+                   help="run folder (default runs/<algo>-<plant>-seed<seed>; with --seeds "
+                        "the folder of the seeds' folders DIR/seed<k>)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace a run already in --out (default: refuse)")
     p.add_argument("--resume", type=Path, metavar="RUN_DIR", default=None,
@@ -118,9 +128,34 @@ def check_out_is_free(run_dir: Path, overwrite: bool) -> None:
                        "replace it with --overwrite, or choose another --out")
 
 
+def seed_spec(text: str) -> list[int]:
+    """``--seeds``: ``A-B`` (A to B inclusive) or ``A,B,C``, distinct non-negative ints."""
+    spec = text.strip()
+    form = "give seeds as A-B (A to B inclusive, e.g. 0-4) or A,B,C (e.g. 0,2,5)"
+    bounds = re.fullmatch(r"(\d+)\s*-\s*(\d+)", spec)
+    if bounds:
+        lo, hi = int(bounds.group(1)), int(bounds.group(2))
+        if lo > hi:
+            raise argparse.ArgumentTypeError(f"the range {spec} is empty (a range runs "
+                                             f"upward: {hi}-{lo})")
+        return list(range(lo, hi + 1))
+    parts = [p.strip() for p in spec.split(",")]
+    if not all(p.isdigit() for p in parts):
+        raise argparse.ArgumentTypeError(f"{form}, got {text!r}")
+    seeds = [int(p) for p in parts]
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise argparse.ArgumentTypeError(f"{text!r} repeats seed "
+                                         f"{', '.join(map(str, repeated))} (a repeated seed "
+                                         "repeats a run)")
+    return seeds
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from uav_track import training
 
+    if args.seeds is not None:
+        return _train_seeds(args)
     if args.resume is not None:
         given = [f"--{k.replace('_', '-')}" for k in (*_FLAG_KEYS, "preset", "config")
                  if getattr(args, k) is not None] + (["--set"] if args.set else []) \
@@ -141,6 +176,51 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"trained {len(result.episodes)} episodes; run folder {result.run_dir}/")
     print(final_summary(result))
     return 0
+
+
+def _train_seeds(args: argparse.Namespace) -> int:
+    from uav_track.training.many import seed_run_dirs, train_many
+
+    if args.resume is not None:
+        raise CliError("--seeds starts new runs and --resume continues one; give one (the "
+                       "folders of --seeds resume one by one: --resume DIR)")
+    train_sets = single_overrides(args.set).get("train", {})
+    if args.seed is not None or "seed" in train_sets:
+        raise CliError(f"--seeds and {'--seed' if args.seed is not None else '--set seed'} "
+                       "both choose the seed; give one")
+    config = build_config(args)
+    out = args.out if args.out is not None else train_sets.get("run_dir")
+    algo, plant = config.agent.algo, config.env.plant
+    dirs = seed_run_dirs(out, args.seeds) if out is not None else [
+        Path("runs") / f"{algo}-{plant}-seed{k}" for k in args.seeds]
+    for run_dir in dirs:
+        check_out_is_free(run_dir, args.overwrite)
+    if config.effective_steps != config.total_steps:
+        print(f"note: {config.total_steps} steps over {config.num_envs} envs run to "
+              f"{config.effective_steps} (every vector step takes one step in each env)")
+    results = train_many(config, args.seeds, dirs, overwrite=args.overwrite)
+    for seed, result in zip(args.seeds, results, strict=True):
+        print(seed_line(seed, result))
+    return 0
+
+
+def seed_line(seed: int, result: Any) -> str:
+    """One seed of ``--seeds`` in one line: episodes, folder, the final helix evaluation."""
+    head = f"seed {seed}: trained {len(result.episodes)} episodes; run folder {result.run_dir}/"
+    final, agent = result.final_eval, result.agent
+    if not final:
+        return f"{head}; no final evaluation (the run stopped before its end)"
+
+    def flight(prefix: str) -> str:
+        text = (f"mean error {final[prefix + 'pos_err_mean']:.4f} m, RMS "
+                f"{final[prefix + 'pos_err_rms']:.4f} m, within r "
+                f"{100 * final[prefix + 'frac_within_r']:.1f}%")
+        return text + ("" if final.get(prefix + "completed", 1) else ", LEFT THE BOX")
+
+    line = f"{head}; helix, the actor alone: {flight('actor_')}"
+    if agent.comp is not None and agent.beta > 0:
+        line += f"; the agent as it acts (beta {agent.beta:.3g}): {flight('')}"
+    return line
 
 
 def final_summary(result: Any) -> str:

@@ -4,8 +4,8 @@ batched.AgentBatch`), and how fast that is against K solo runs.
 One vector env holds every seed's ``config.num_envs`` envs, seed k's in rows k N .. k N + N - 1
 and seeded as its solo run seeds them (``seed_k + j``), so with the batch's per-seed
 numbers each seed's run is its solo run: :func:`train_seeds` gives the agents that K
-``train_and_reset`` loops would. Run folders (metrics, checkpoints, resume) are the training
-loop's job and are not written here.
+``train_and_reset`` loops would. The run folders of K such seeds (metrics, checkpoints,
+resume) are :mod:`uav_track.training.many`'s.
 
 The timing functions (:func:`timed_batched`, :func:`timed_solo`, :func:`timed_pool`) are
 ``scripts/bench_seeds.py``'s: every case trains from scratch and its wall time covers
