@@ -168,10 +168,6 @@ def test_a_layout_with_other_bounds_is_not_a_history():
     assert action_history_of("state", np.zeros(10), np.ones(10)) is None
 
 
-# Until agents.base._check_spaces accepts the layout plus past actions (action_history_of),
-# an agent refuses the wider space; strict, so the mark goes when the check lands.
-@pytest.mark.xfail(raises=ValueError, strict=True,
-                   reason="agents/base.py _check_spaces still wants exactly OBS_DIMS entries")
 def test_a_ddpg_run_with_history_trains_checkpoints_loads_and_evaluates(tmp_path):
     from uav_track.training import default_config, load_run, resume, train
 
@@ -197,3 +193,21 @@ def test_a_ddpg_run_with_history_trains_checkpoints_loads_and_evaluates(tmp_path
     assert flight_env(run.agent).action_history == 2  # the agent declares its history
     with pytest.raises(ValueError, match="reads action_history=2"):
         flight_env(run.agent, action_history=0)
+
+
+def test_an_agent_still_refuses_an_observation_of_another_layout():
+    import gymnasium as gym
+
+    from uav_track.agents.base import _check_spaces
+    from uav_track.agents.config import AgentConfig
+
+    act = gym.spaces.Box(-1.0, 1.0, (3,))
+    error_env = gym.spaces.Box(-np.inf, np.inf, (12,))
+    with pytest.raises(ValueError, match="expects a 9-D observation"):
+        _check_spaces(error_env, act, AgentConfig(obs_mode="state"))
+    # 12 + 3 entries bounded by +-2 are the error integral, not one past action.
+    lo, hi = np.r_[np.full(12, -50.0), np.full(3, -2.0)], np.r_[np.full(12, 50.0), np.full(3, 2.0)]
+    with pytest.raises(ValueError, match="expects a 12-D observation"):
+        _check_spaces(gym.spaces.Box(lo, hi), act, AgentConfig(obs_mode="error"))
+    lo[12:], hi[12:] = -1.0, 1.0
+    _check_spaces(gym.spaces.Box(lo, hi), act, AgentConfig(obs_mode="error"))

@@ -38,7 +38,7 @@ from uav_track.agents.fast import FastUpdate, usable
 from uav_track.agents.networks import Actor, Critic, ErrorLog, ObsScaler
 from uav_track.agents.noise import make_noise
 from uav_track.agents.update import AutogradUpdate, UpdateBackend
-from uav_track.task.observation import OBS_DIMS
+from uav_track.task.observation import OBS_DIMS, action_history_of
 
 
 def _check_spaces(obs_space: gym.Space, act_space: gym.Space, config: AgentConfig) -> None:
@@ -49,7 +49,8 @@ def _check_spaces(obs_space: gym.Space, act_space: gym.Space, config: AgentConfi
     if not (np.all(act_space.low == -1.0) and np.all(act_space.high == 1.0)):
         raise ValueError(f"agents emit normalised actions in [-1, 1]; action space {act_space}")
     want = OBS_DIMS[config.obs_mode]
-    if obs_space.shape[0] != want:
+    # The layout, optionally followed by the env's past actions (EnvConfig.action_history).
+    if action_history_of(config.obs_mode, obs_space.low, obs_space.high) is None:
         raise ValueError(
             f"AgentConfig.obs_mode={config.obs_mode!r} expects a {want}-D observation but the "
             f"observation space is {obs_space.shape[0]}-D; make the agent's obs_mode match the "
