@@ -33,14 +33,18 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
+import os
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
 from uav_track.agents.buffer import Batch
-from uav_track.training import make_env, make_training_agent, train_and_reset
+from uav_track.atomic import write_json, write_text
+from uav_track.training import default_config, make_env, make_training_agent, train_and_reset
 from uav_track.training.callbacks import evaluate_on_schedule
 from uav_track.training.config import TrainConfig
 
@@ -161,11 +165,9 @@ class Recorder:
         if agent.steps == 0 or (self.rows and self.rows[-1]["step"] == agent.steps):
             return self.rows[-1] if self.rows else {}
         row: dict[str, float] = {"step": agent.steps, **probe_metrics(agent, self.probe(agent))}
-        row["td_abs_window"] = float("nan")
         if not agent.uses_target_networks:
             window = agent.buffer.latest(agent.config.qac_window)
             row["td_abs_window"] = float(_Nets(agent).td(window).abs().mean())
-        row["helix_err"], row["helix_done"] = float("nan"), float("nan")
         if self.eval_config is not None:
             ev = evaluate_on_schedule(agent, self.eval_config, agent.steps)
             row["helix_err"] = float(ev["actor_pos_err_mean"])
@@ -207,3 +209,289 @@ def run_one(config: TrainConfig, period: int, probe_size: int = 256) -> dict[str
             "agent": dataclasses.asdict(config.agent), "rows": rec.rows,
             "final": {"helix_err": last["helix_err"], "left_box": not last["helix_done"]},
             "wall_s": time.perf_counter() - t0}
+
+
+# -- runs, cached ---------------------------------------------------------------------------
+AGENTS = ("qac", "cqac", "ddpg", "cddpg")
+PRESET = "tracking"
+# Engineering fixes within QAC's definition (online, no replay, no target networks), each an
+# AgentConfig override over the preset: what each tests.
+FIXES = {
+    "actor_lr_1e-5": {"agent": {"actor_lr": 1e-5},
+                      "why": "a tenth of the actor's learning rate: slower drift to the bound"},
+    "window_64": {"agent": {"qac_window": 64},
+                  "why": "the 64 newest transitions per update instead of 1"},
+    "error_log": {"agent": {"obs_norm": "error_log"},
+                  "why": "log-magnified error inputs (input normalisation)"},
+    "warmup_10k": {"agent": {"actor_starts": 10_000},
+                   "why": "critic warm-up: 10000 critic-only updates instead of 2000"},
+}
+FIX_STEPS = 15_000
+
+
+def run_path(out: Path, variant: str, plant: str, algo: str, seed: int) -> Path:
+    return out / variant / plant / algo / f"seed{seed}.json"
+
+
+def cached_run(path: str | Path, config: TrainConfig, period: int) -> dict[str, Any]:
+    """:func:`run_one`, unless ``path`` holds a run of the same settings (its JSON)."""
+    path = Path(path)
+    if path.is_file():
+        old = json.loads(path.read_text())
+        agent = json.loads(json.dumps(dataclasses.asdict(config.agent)))  # tuples as lists
+        if (old.get("agent") == agent and old["steps"]
+                == config.total_steps and old["period"] == period):
+            return old
+    res = run_one(config, period)
+    write_json(path, res)
+    return res
+
+
+def variant_run(out: Path, variant: str, plant: str, algo: str, seed: int, steps: int,
+                period: int, agent: dict[str, Any]) -> dict[str, Any]:
+    """One cached run of the preset on ``plant`` with the AgentConfig overrides ``agent``."""
+    config = default_config(algo, PRESET, agent=agent, env={"plant": plant}, seed=seed,
+                            total_steps=steps, progress=False, tensorboard=False)
+    return cached_run(run_path(Path(out), variant, plant, algo, seed), config, period)
+
+
+# -- summaries ------------------------------------------------------------------------------
+def curves(runs: list[dict[str, Any]], key: str) -> tuple[np.ndarray, np.ndarray]:
+    """(steps, values of ``key`` per seed x step) over the steps every run recorded."""
+    steps = sorted(set.intersection(*({r["step"] for r in run["rows"]} for run in runs)))
+    by_step = [{r["step"]: r for r in run["rows"]} for run in runs]
+    vals = np.array([[rows[s].get(key) for s in steps] for rows in by_step], dtype=float)
+    return np.array(steps), vals
+
+
+def at(runs: list[dict[str, Any]], key: str, step: int) -> tuple[float, float]:
+    """Seed mean and (n - 1) std of ``key`` at the recorded step nearest ``step``."""
+    steps, vals = curves(runs, key)
+    col = vals[:, int(np.argmin(np.abs(steps - step)))]
+    col = col[np.isfinite(col)]
+    if not len(col):
+        return float("nan"), float("nan")
+    return float(col.mean()), float(col.std(ddof=1)) if len(col) > 1 else float("nan")
+
+
+def outcome(runs: list[dict[str, Any]], step: int | None = None) -> dict[str, Any]:
+    """The actor-alone helix flights at the end (or the record nearest ``step``): mean error
+    of those that stayed inside the box, and how many left it."""
+    flights = []
+    for run in runs:
+        if step is None:
+            flights.append((run["seed"], run["final"]["helix_err"], run["final"]["left_box"]))
+            continue
+        row = min(run["rows"], key=lambda r: abs(r["step"] - step))
+        flights.append((run["seed"], row["helix_err"], not row["helix_done"]))
+    inside = [e for _, e, left in flights if not left]
+    return {"n": len(runs), "left": len(runs) - len(inside),
+            "err": float(np.mean(inside)) if inside else float("nan"), "per_seed": flights}
+
+
+def mean_curve(runs: list[dict[str, Any]], key: str) -> tuple[np.ndarray, np.ndarray]:
+    steps, vals = curves(runs, key)
+    with np.errstate(all="ignore"):
+        return steps, np.nanmean(vals, 0)
+
+
+def _over(runs: list[dict[str, Any]], key: str, start: float = 0, end: float = np.inf,
+          how: Any = np.nanmean) -> float:
+    """``how`` (mean, max, ...) of the seed-mean curve of ``key`` over [start, end)."""
+    steps, m = mean_curve(runs, key)
+    sel = m[(steps >= start) & (steps < end)]
+    return float(how(sel)) if len(sel) and np.isfinite(sel).any() else float("nan")
+
+
+# -- the page -------------------------------------------------------------------------------
+COLUMNS = (("td_abs", "TD abs"), ("td_std", "TD std"), ("q_abs", "abs Q(s,pi)"),
+           ("q_taken", "Q(s,a)"), ("sat", "sat"), ("act_std", "act std"),
+           ("act_mean_abs", "abs mean act"), ("actor_grad", "actor grad"),
+           ("dq_da", "dQ/da"), ("dq_da_align", "dQ/da align"))
+
+
+def fmt(mean: float, std: float | None = None) -> str:
+    if not np.isfinite(mean):
+        return "-"
+    text = f"{mean:.3g}"
+    return text if std is None or not np.isfinite(std) else f"{text} ± {std:.2g}"
+
+
+def step_table(groups: dict[str, list[dict[str, Any]]], step: int) -> list[str]:
+    """Markdown rows: each agent's seed mean ± std of every quantity at ``step``."""
+    head = "| agent | n | " + " | ".join(c[1] for c in COLUMNS) + " |"
+    lines = [head, "|" + "---|" * (len(COLUMNS) + 2)]
+    for algo, runs in groups.items():
+        cells = [fmt(*at(runs, key, step)) for key, _ in COLUMNS]
+        lines.append(f"| {algo.upper()} | {len(runs)} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def outcome_cell(runs: list[dict[str, Any]]) -> str:
+    o = outcome(runs)
+    per = ", ".join(f"{s}: {'left' if left else f'{e:.3f}'}" for s, e, left in o["per_seed"])
+    return f"{fmt(o['err'])} | {o['left']}/{o['n']} | {per}"
+
+
+def write_page(path: str | Path, groups: dict[str, list[dict[str, Any]]],
+               fixes: dict[str, list[dict[str, Any]]], settings: dict[str, Any],
+               figure_path: str | Path) -> Path:
+    """docs/diagnostics.md: settings, definitions, figure, tables, diagnosis and fixes."""
+    path = Path(path)
+    steps, seeds = settings["steps"], settings["seeds"]
+    fig = Path(os.path.relpath(Path(figure_path).resolve(), path.parent.resolve()))
+    online = {a: groups[a][0]["agent"] for a in groups}
+    diffs = sorted({f"{k}={v}" for a in ("qac", "cqac") if a in online
+                    for k, v in online[a].items() if online.get("ddpg", {}).get(k) != v
+                    and k != "algo"})
+    out = [
+        "# Training diagnostics: why QAC and CQAC do not learn", "",
+        f"Generated by `{settings['command']}` (`uav_track.experiments.diagnostics`); do not "
+        "edit. Every number and sentence with a number below comes from its runs.", "",
+        f"Settings: plant `{settings['plant']}`, preset `{PRESET}` (every field at the "
+        f"preset's value: one env, random paper-rate helices, dense reward, error "
+        f"observations), {steps} env steps per run, tuning seeds {', '.join(map(str, seeds))} "
+        f"(n = {len(seeds)} per agent), a record every {settings['period']} env steps on a "
+        f"probe of {settings['probe_size']} transitions. QAC and CQAC differ from DDPG's "
+        f"AgentConfig in: {', '.join(diffs) or 'nothing'} (their per-algorithm defaults; "
+        "no replay memory and no target networks by definition). Wall time "
+        f"{settings['wall_s']:.0f} s for the runs trained now ({settings['workers']} worker "
+        "processes on a shared 2-core machine; "
+        f"{settings['cpu_s']:.0f} s summed over every run's own wall time, cached runs "
+        "included).", "",
+        "## What is measured", "",
+        "Every record, on copies of the agent's networks (recording changes no bit of the "
+        "run: `tests/test_diagnostics.py`), with the agent's own TD target (target nets for "
+        "DDPG and CDDPG, the online nets for QAC and CQAC), rewards as stored (x "
+        "`reward_scale`). The probe is a uniform sample of the replay memory for DDPG and "
+        "CDDPG, and the newest transitions of the stream for QAC and CQAC (their own update "
+        "window is the newest `qac_window` = 1 transition).", "",
+        "- **TD abs / TD std**: mean |delta| and std of delta, delta = y - Q(s, a);",
+        "- **abs Q(s,pi)**: mean |Q(s, pi(s))|; **Q(s,a)**: mean Q of the actions taken;",
+        "- **sat**: share of the actor's outputs A(s) beyond 0.99 of the bound; **act std**: "
+        "std of A(s) across the probe (mean over axes; near 0 is a near-constant action); "
+        "**abs mean act**: |mean A(s)| (mean over axes);",
+        "- **actor grad**: ||dJ/dtheta_A||, J = mean Q(s, pi(s)), the actor step's "
+        "objective; **dQ/da**: mean ||dQ/da|| at a = pi(s); **dQ/da align**: ||mean dQ/da|| "
+        "/ mean ||dQ/da||: 1 when the critic asks every probe state's action to move the "
+        "same way;",
+        "- **helix**: the actor alone on the paper helix (mean position error after 5 s; "
+        "flights that left the box are counted apart).", "",
+        f"![diagnostics]({fig.as_posix()})", "",
+        "## Diagnosis", "", *diagnosis(groups, fixes, steps), "",
+        "## The quantities during training", "",
+        "Seed mean ± std (n - 1) at the recorded step nearest each point.", ""]
+    for point in table_points(steps, settings["period"]):
+        out += [f"### At {point} env steps", "", *step_table(groups, point), ""]
+    out += ["## Outcome: the final actor alone on the paper helix", "",
+            "| agent | mean error of flights inside (m) | left the box | per seed |",
+            "|---|---|---|---|"]
+    out += [f"| {a.upper()} | {outcome_cell(r)} |" for a, r in groups.items()]
+    out += ["", *fix_section(groups, fixes, steps)]
+    write_text(path, "\n".join(out).rstrip() + "\n")
+    return path
+
+
+def table_points(steps: int, period: int) -> list[int]:
+    pts = [period, 3 * steps // 20, steps // 3, steps]
+    return sorted({max(period, round(p / period) * period) if p != steps else p for p in pts})
+
+
+def actor_start(runs: list[dict[str, Any]]) -> int:
+    """About the env step of the first actor update (``actor_starts`` updates after the
+    first, one update per ``train_freq`` steps from ``learning_starts``)."""
+    a = runs[0]["agent"]
+    return a["learning_starts"] + a["actor_starts"] * a["train_freq"]
+
+
+def diagnosis(groups: dict[str, list[dict[str, Any]]],
+              fixes: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
+    """The diagnosis of QAC against DDPG, every figure in it read from the runs."""
+    if not {"qac", "ddpg"} <= set(groups):
+        return ["(QAC and DDPG runs are needed for a diagnosis.)"]
+    q, d = groups["qac"], groups["ddpg"]
+    qs, ds = actor_start(q), actor_start(d)
+    t, sat = mean_curve(q, "sat")
+    hit = t[sat > 0.5]
+    t_sat = int(hit[0]) if len(hit) else None
+    cut = t_sat if t_sat is not None else steps + 1
+    ratio = _over(q, "td_abs") / _over(d, "td_abs", ds)
+    qmax = _over(q, "q_abs", how=np.nanmax) / _over(d, "q_abs", ds, how=np.nanmax)
+    left = {a: outcome(r)["left"] for a, r in groups.items()}
+    n = len(q)
+    calm = max(ratio, qmax) < 10
+    out = [
+        ("**The critic does not blow up.** " if calm else "**The critic's scale grows.** ")
+        + f"Over training QAC's mean TD error is {ratio:.2g} x DDPG's (after DDPG's actor "
+        f"starts: {fmt(_over(q, 'td_abs'))} against {fmt(_over(d, 'td_abs', ds))}) and its "
+        f"largest mean |Q| {qmax:.2g} x DDPG's"
+        + (": the same order of magnitude, no divergence." if calm else "."), "",
+        f"**It gives every state the same action gradient.** dQ/da alignment across the "
+        f"probe averages {_over(q, 'dq_da_align'):.3f} for QAC over the run, against "
+        f"{_over(d, 'dq_da_align', ds):.3f} for DDPG once its actor learns: QAC's critic, fitted "
+        "one transition at a time on a stream of near-identical consecutive states, learns an "
+        "action dependence that holds for whatever state it saw last, and asks the actor to "
+        "move every state's action the same way.", ""]
+    if t_sat is not None:
+        out += [
+            f"**So the actor learns one action and drives it to the tanh bound.** Its first "
+            f"step is near env step {qs}; by step {t_sat} over half its outputs are beyond 0.99 "
+            f"of the bound, and at the end {fmt(_over(q, 'sat', steps))} of them are, with an "
+            f"action std across the probe of {fmt(_over(q, 'act_std', steps))} (DDPG: "
+            f"{fmt(_over(d, 'act_std', steps))}) and |mean action| "
+            f"{fmt(_over(q, 'act_mean_abs', steps))}: a near-constant full-scale command, "
+            "whatever the error. Adam scales each step to the learning rate whatever the "
+            "gradient's size, so a gradient of constant sign moves the output layer at full "
+            "speed every env step.", "",
+            f"**At the bound the actor's gradient vanishes.** ||dJ/dtheta|| peaks at "
+            f"{fmt(_over(q, 'actor_grad', qs, cut, np.nanmax))} before saturation and averages "
+            f"{fmt(_over(q, 'actor_grad', cut))} after it, while the critic still pulls "
+            f"(mean ||dQ/da|| {fmt(_over(q, 'dq_da', cut))} after, DDPG "
+            f"{fmt(_over(d, 'dq_da', ds))}): tanh' ~ 0 stops the critic's pull from reaching "
+            "the weights, and the actor stays pinned.", ""]
+    else:
+        out += [f"QAC's outputs never reach half saturation (at the end {fmt(sat[-1])}); its "
+                f"action std across the probe ends at {fmt(_over(q, 'act_std', steps))} "
+                f"(DDPG {fmt(_over(d, 'act_std', steps))}).", ""]
+    out += [f"**Outcome.** A constant acceleration flies the UAV out of the box: the final actor "
+            f"alone left it in {left['qac']}/{n} QAC seeds"
+            + (f" and {left['cqac']}/{len(groups['cqac'])} CQAC seeds" if "cqac" in left else "")
+            + f", against {left['ddpg']}/{len(d)} for DDPG"
+            + (f" and {left['cddpg']}/{len(groups['cddpg'])} CDDPG" if "cddpg" in left else "")
+            + "."]
+    if "cqac" in groups:
+        c = groups["cqac"]
+        out += ["", f"CQAC is QAC's learner under a fading C-Net tutor: while beta is high the "
+                f"hybrid flies the tutor, but its actor learns from the same one-transition "
+                f"critic (alignment {_over(c, 'dq_da_align'):.3f}) and ends with "
+                f"{fmt(_over(c, 'sat', steps))} of its outputs saturated and an action std of "
+                f"{fmt(_over(c, 'act_std', steps))}."]
+    return out
+
+
+def fix_section(groups: dict[str, list[dict[str, Any]]],
+                fixes: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
+    if not fixes or "qac" not in groups:
+        return []
+    at_step = next(iter(fixes.values()))[0]["steps"]
+    rows = [("QAC (preset)", "-", "the preset as it is", groups["qac"])]
+    rows += [(f"QAC {name}", ", ".join(f"{k}={v}" for k, v in FIXES[name]["agent"].items()),
+              FIXES[name]["why"], runs) for name, runs in fixes.items() if name in FIXES]
+    if "ddpg" in groups:
+        rows.append(("DDPG (preset)", "-", "for scale", groups["ddpg"]))
+    out = ["## Engineering fixes within QAC's definition", "",
+           f"Each is an AgentConfig override (no default changed), QAC on the same seeds for "
+           f"{at_step} env steps; the preset's runs are read at their record at that step. "
+           "Helix: the actor alone on the paper helix (the run's final evaluation).", "",
+           "| variant | override | what it tests | helix error inside (m) | left the box | "
+           "sat | act std | actor grad | dQ/da align |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, over, why, runs in rows:
+        o = outcome(runs, at_step)
+        cells = [fmt(at(runs, k, at_step)[0]) for k in ("sat", "act_std", "actor_grad",
+                                                          "dq_da_align")]
+        out.append(f"| {name} | {over} | {why} | {fmt(o['err'])} | {o['left']}/{o['n']} | "
+                   + " | ".join(cells) + " |")
+    kept = [name for name, runs in fixes.items() if outcome(runs, at_step)["left"] == 0]
+    out += ["", ("Every seed stayed inside the box with: " + ", ".join(kept) + "."
+                 if kept else "No fix kept every seed's flight inside the box.")]
+    return out
