@@ -50,3 +50,23 @@ def test_any_callable_policy_and_obs_mode_conflicts():
         evaluate(ReferenceController(), task="catch")
     with pytest.raises(TypeError, match="policy must be callable"):
         evaluate(42)
+
+
+def test_chatter_is_the_mean_step_to_step_jump_of_the_applied_command():
+    from uav_track.evaluation import chatter_metrics
+    from uav_track.task.envelope import BoxEnvelope, airframe_envelope
+
+    t = np.arange(11) * 0.5
+    flip = np.zeros((11, 3))
+    flip[:, 0] = [(-1) ** k * 3.0 for k in range(11)]  # clipped to +-1 as the env applies it
+    log = {"t": t, "action": flip}
+    m = chatter_metrics(log, 0.0, BoxEnvelope(2.0))
+    assert m["chatter"] == pytest.approx(2 / 3) and m["chatter_accel"] == pytest.approx(4 / 3)
+    # The airframe's horizontal reach at hover is 8.2 m/s^2: the same u jumps 4x further.
+    m = chatter_metrics(log, 0.0, airframe_envelope())
+    assert m["chatter_accel"] == pytest.approx(2 * 8.23 / 3, rel=1e-3)
+    # Only the flight after settle_time counts: from t = 3 s the action holds still.
+    flip[6:, 0] = 1.0
+    assert chatter_metrics(log, 3.0, BoxEnvelope(2.0))["chatter"] == 0.0
+    assert chatter_metrics({"t": t, "action": np.ones((11, 3))}, 0.0,
+                           BoxEnvelope(2.0))["chatter"] == 0.0

@@ -173,6 +173,7 @@ def evaluate(
     log = {name: arr[: k + 1] for name, arr in rows.items()}
     log["action"][k] = log["action"][k - 1]  # the last state has no action; repeat for plots
     metrics = tracking_metrics(log, settle_time, env.success_radius)
+    metrics.update(chatter_metrics(log, settle_time, env.envelope))
     metrics["failure"] = failure
     metrics["completed"] = failure is None
     meta = {
@@ -236,6 +237,21 @@ def tracking_metrics(
         m[f"pos_err_rms_{axis}"] = float(math.sqrt(np.mean(a * a)))
         m[f"pos_err_max_{axis}"] = float(a.max())
     return m
+
+
+def chatter_metrics(log: dict[str, np.ndarray], settle_time: float, envelope: Any
+                    ) -> dict[str, float]:
+    """How much the command jumps from step to step over ``t >= settle_time``: mean
+    |u_k+1 - u_k| per step and axis of the normalised actions the env applied ("chatter";
+    the policy's output clipped to [-1, 1]) and of the accelerations they command through
+    ``envelope`` ("chatter_accel", m/s^2 per step), which compares flyers across envelopes."""
+    t = log["t"][:-1]  # the last state's action is a repeat for plots
+    keep = t >= measured_from(log["t"], settle_time) - 1e-9
+    u = np.clip(log["action"][:-1][keep], -1.0, 1.0)
+    if len(u) < 2:
+        return {"chatter": 0.0, "chatter_accel": 0.0}
+    return {"chatter": float(np.abs(np.diff(u, axis=0)).mean()),
+            "chatter_accel": float(np.abs(np.diff(envelope.command(u), axis=0)).mean())}
 
 
 def write_log_csv(log: dict[str, np.ndarray], path: str | Path) -> None:

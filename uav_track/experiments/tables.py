@@ -46,6 +46,7 @@ METRICS = (
     ("helix_err_z", "helix z error", "m"),
     ("helix_vel_err", "helix velocity error", "m/s"),
     ("helix_frac_within_r", "helix fraction of time within r", ""),
+    ("helix_chatter", "helix chatter: mean |a(k+1) - a(k)| per step and axis", "m/s^2"),
     ("helix_completed", "helix flights completed (fraction)", ""),
     ("accel_err", "accelerating-helix composite position error", "m"),
     ("accel_completed", "accelerating-helix flights completed (fraction)", ""),
@@ -68,6 +69,7 @@ TRAINING_METRICS = REACH_METRICS + ("ms_per_step", "longest_episode")
 _FLIGHT_FLAGS = {"helix_err": "helix_completed", "helix_err_x": "helix_completed",
                  "helix_err_y": "helix_completed", "helix_err_z": "helix_completed",
                  "helix_vel_err": "helix_completed", "helix_frac_within_r": "helix_completed",
+                 "helix_chatter": "helix_completed",
                  "accel_err": "accel_completed"}
 FLIGHT_METRICS = {f"{p}{k}": f"{p}{flag}" for p in ("actor_", "") for k, flag in
                   _FLIGHT_FLAGS.items()}
@@ -77,6 +79,7 @@ _FLIGHT_SOURCES = (("helix", (("helix_err", "pos_err_mean"), ("helix_err_x", "po
                               ("helix_err_y", "pos_err_mean_y"), ("helix_err_z", "pos_err_mean_z"),
                               ("helix_vel_err", "vel_err_mean"),
                               ("helix_frac_within_r", "frac_within_r"),
+                              ("helix_chatter", "chatter_accel"),
                               ("helix_completed", "completed"))),
                    ("accelerating_helix", (("accel_err", "pos_err_mean"),
                                            ("accel_completed", "completed"))))
