@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
                 "cpu_s": sum(r["wall_s"] for r in results),
                 "command": COMMAND + (" --quick" if args.quick else "")}
     fixes = {name: v["qac"] for name, v in runs.items() if name != D.PRESET}
-    D.write_page(args.doc, base, fixes, settings, args.figure)
+    D.write_page(args.doc, base, settings, args.figure, fix_section(base, fixes))
     print_table(base, fixes, args.steps, args.fix_steps)
     print(f"\nwrote {args.doc}, {args.figure} and {args.out}/ ({wall:.0f} s wall, "
           f"{settings['cpu_s']:.0f} s of runs)")
@@ -139,6 +139,49 @@ def figure(groups: dict[str, list[dict[str, Any]]], path: str | Path, title: str
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def fix_section(groups: dict, fixes: dict) -> list[str]:
+    """The fixes' table and what it shows, every number from the runs."""
+    if not fixes or "qac" not in groups:
+        return []
+    at_step = next(iter(fixes.values()))[0]["steps"]
+    rows = [("QAC (preset)", "-", "the preset as it is", groups["qac"])]
+    rows += [(f"QAC {name}", ", ".join(f"{k}={v}" for k, v in D.FIXES[name]["agent"].items()),
+              D.FIXES[name]["why"], runs) for name, runs in fixes.items()]
+    if "ddpg" in groups:
+        rows.append(("DDPG (preset)", "-", "for scale", groups["ddpg"]))
+    out = ["## Engineering fixes within QAC's definition", "",
+           f"Each is an AgentConfig override over the preset (no default changed), QAC on the "
+           f"same seeds for {at_step} env steps; the preset's runs are read at their record at "
+           "that step. Helix: the actor alone on the paper helix at that step (the fix runs' "
+           "final evaluation). Seed means.", "",
+           "| variant | override | what it tests | helix error inside (m) | left the box | "
+           "sat | act std | actor grad | dQ/da align |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, over, why, runs in rows:
+        o = D.outcome(runs, at_step)
+        cells = [D.fmt(D.at(runs, k, at_step)[0])
+                 for k in ("sat", "act_std", "actor_grad", "dq_da_align")]
+        out.append(f"| {name} | {over} | {why} | {D.fmt(o['err'])} | {o['left']}/{o['n']} | "
+                   + " | ".join(cells) + " |")
+
+    def mean(runs: list, key: str) -> float:
+        return D.at(runs, key, at_step)[0]
+
+    calm = [n for n, r in fixes.items() if mean(r, "sat") < 0.1 and mean(r, "act_std") < 0.1]
+    varied = [n for n, r in fixes.items() if mean(r, "act_std") >= 0.1]
+    kept = [n for n, r in fixes.items() if D.outcome(r, at_step)["left"] == 0]
+    best = min(fixes, key=lambda n: D.outcome(fixes[n], at_step)["left"])
+    out += [""]
+    if calm:
+        out += [f"Unsaturated but still near-constant (sat < 0.1, act std < 0.1): "
+                f"{', '.join(calm)}. Saturation is where the collapse ends, not its cause: "
+                "the actor still gives every state about the same action.", ""]
+    out += [f"A state-dependent action (act std >= 0.1) at {at_step} steps: "
+            f"{', '.join(varied) or 'none'}. Every seed inside the box: "
+            f"{', '.join(kept) or 'none'}; fewest seeds lost: {best} "
+            f"({D.outcome(fixes[best], at_step)['left']}/{len(fixes[best])})."]
+    return out
 
 
 def print_table(base: dict, fixes: dict, steps: int, fix_steps: int) -> None:

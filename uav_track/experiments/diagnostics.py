@@ -229,8 +229,8 @@ FIXES = {
 FIX_STEPS = 15_000
 
 
-def run_path(out: Path, variant: str, plant: str, algo: str, seed: int) -> Path:
-    return out / variant / plant / algo / f"seed{seed}.json"
+def run_path(out: Path, variant: str, plant: str, algo: str, seed: int, steps: int) -> Path:
+    return out / variant / plant / algo / f"seed{seed}-{steps}steps.json"
 
 
 def cached_run(path: str | Path, config: TrainConfig, period: int) -> dict[str, Any]:
@@ -252,7 +252,7 @@ def variant_run(out: Path, variant: str, plant: str, algo: str, seed: int, steps
     """One cached run of the preset on ``plant`` with the AgentConfig overrides ``agent``."""
     config = default_config(algo, PRESET, agent=agent, env={"plant": plant}, seed=seed,
                             total_steps=steps, progress=False, tensorboard=False)
-    return cached_run(run_path(Path(out), variant, plant, algo, seed), config, period)
+    return cached_run(run_path(Path(out), variant, plant, algo, seed, steps), config, period)
 
 
 # -- summaries ------------------------------------------------------------------------------
@@ -334,9 +334,10 @@ def outcome_cell(runs: list[dict[str, Any]]) -> str:
 
 
 def write_page(path: str | Path, groups: dict[str, list[dict[str, Any]]],
-               fixes: dict[str, list[dict[str, Any]]], settings: dict[str, Any],
-               figure_path: str | Path) -> Path:
-    """docs/diagnostics.md: settings, definitions, figure, tables, diagnosis and fixes."""
+               settings: dict[str, Any], figure_path: str | Path,
+               extra: list[str] = ()) -> Path:
+    """docs/diagnostics.md: settings, definitions, figure, diagnosis, tables, then the
+    markdown lines ``extra`` (the fixes)."""
     path = Path(path)
     steps, seeds = settings["steps"], settings["seeds"]
     fig = Path(os.path.relpath(Path(figure_path).resolve(), path.parent.resolve()))
@@ -378,7 +379,7 @@ def write_page(path: str | Path, groups: dict[str, list[dict[str, Any]]],
         "- **helix**: the actor alone on the paper helix (mean position error after 5 s; "
         "flights that left the box are counted apart).", "",
         f"![diagnostics]({fig.as_posix()})", "",
-        "## Diagnosis", "", *diagnosis(groups, fixes, steps), "",
+        "## Diagnosis", "", *diagnosis(groups, steps), "",
         "## The quantities during training", "",
         "Seed mean ± std (n - 1) at the recorded step nearest each point.", ""]
     for point in table_points(steps, settings["period"]):
@@ -387,7 +388,7 @@ def write_page(path: str | Path, groups: dict[str, list[dict[str, Any]]],
             "| agent | mean error of flights inside (m) | left the box | per seed |",
             "|---|---|---|---|"]
     out += [f"| {a.upper()} | {outcome_cell(r)} |" for a, r in groups.items()]
-    out += ["", *fix_section(groups, fixes, steps)]
+    out += ["", *extra]
     write_text(path, "\n".join(out).rstrip() + "\n")
     return path
 
@@ -404,8 +405,7 @@ def actor_start(runs: list[dict[str, Any]]) -> int:
     return a["learning_starts"] + a["actor_starts"] * a["train_freq"]
 
 
-def diagnosis(groups: dict[str, list[dict[str, Any]]],
-              fixes: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
+def diagnosis(groups: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
     """The diagnosis of QAC against DDPG, every figure in it read from the runs."""
     if not {"qac", "ddpg"} <= set(groups):
         return ["(QAC and DDPG runs are needed for a diagnosis.)"]
@@ -444,7 +444,7 @@ def diagnosis(groups: dict[str, list[dict[str, Any]]],
             "gradient's size, so a gradient of constant sign moves the output layer at full "
             "speed every env step.", "",
             f"**At the bound the actor's gradient vanishes.** ||dJ/dtheta|| peaks at "
-            f"{fmt(_over(q, 'actor_grad', qs, cut, np.nanmax))} before saturation and averages "
+            f"{fmt(_over(q, 'actor_grad', 0, cut, np.nanmax))} before saturation and averages "
             f"{fmt(_over(q, 'actor_grad', cut))} after it, while the critic still pulls "
             f"(mean ||dQ/da|| {fmt(_over(q, 'dq_da', cut))} after, DDPG "
             f"{fmt(_over(d, 'dq_da', ds))}): tanh' ~ 0 stops the critic's pull from reaching "
@@ -466,32 +466,4 @@ def diagnosis(groups: dict[str, list[dict[str, Any]]],
                 f"critic (alignment {_over(c, 'dq_da_align'):.3f}) and ends with "
                 f"{fmt(_over(c, 'sat', steps))} of its outputs saturated and an action std of "
                 f"{fmt(_over(c, 'act_std', steps))}."]
-    return out
-
-
-def fix_section(groups: dict[str, list[dict[str, Any]]],
-                fixes: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
-    if not fixes or "qac" not in groups:
-        return []
-    at_step = next(iter(fixes.values()))[0]["steps"]
-    rows = [("QAC (preset)", "-", "the preset as it is", groups["qac"])]
-    rows += [(f"QAC {name}", ", ".join(f"{k}={v}" for k, v in FIXES[name]["agent"].items()),
-              FIXES[name]["why"], runs) for name, runs in fixes.items() if name in FIXES]
-    if "ddpg" in groups:
-        rows.append(("DDPG (preset)", "-", "for scale", groups["ddpg"]))
-    out = ["## Engineering fixes within QAC's definition", "",
-           f"Each is an AgentConfig override (no default changed), QAC on the same seeds for "
-           f"{at_step} env steps; the preset's runs are read at their record at that step. "
-           "Helix: the actor alone on the paper helix (the run's final evaluation).", "",
-           "| variant | override | what it tests | helix error inside (m) | left the box | "
-           "sat | act std | actor grad | dQ/da align |", "|---|---|---|---|---|---|---|---|---|"]
-    for name, over, why, runs in rows:
-        o = outcome(runs, at_step)
-        cells = [fmt(at(runs, k, at_step)[0]) for k in ("sat", "act_std", "actor_grad",
-                                                          "dq_da_align")]
-        out.append(f"| {name} | {over} | {why} | {fmt(o['err'])} | {o['left']}/{o['n']} | "
-                   + " | ".join(cells) + " |")
-    kept = [name for name, runs in fixes.items() if outcome(runs, at_step)["left"] == 0]
-    out += ["", ("Every seed stayed inside the box with: " + ", ".join(kept) + "."
-                 if kept else "No fix kept every seed's flight inside the box.")]
     return out
