@@ -124,3 +124,19 @@ def test_a_results_page_states_the_whole_preset():
         assert field in text, field
     assert "num_envs=16" in preset_settings_text("log_reward")
     assert "no field over the defaults" in preset_settings_text("tracking")
+
+
+def test_the_verdict_names_the_mpc_where_it_flew(monkeypatch):
+    m = {(who, traj): _metrics(e) for traj in ("helix", "accelerating_helix")
+         for who, e in (("CDDPG actor alone", 0.03), ("PD+FF reference", 0.06),
+                        ("PID+FF reference", 0.04), ("PID+FF+drag/lag reference", 0.035),
+                        ("MPC reference", 0.012))}
+    text = " ".join(demo.summary(m, "CDDPG actor alone", _agent(0.0), {}).split())
+    assert "beats PID+FF+drag/lag (0.0350 m) and does not beat MPC (0.0120 m)" in text
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "casadi" else real(name, *a))
+    assert list(demo.demo_references()) == ["pd", "pid", "pid_drag_lag"]
+    assert 'pip install -e ".[mpc]"' in demo.MPC_MISSING

@@ -24,10 +24,21 @@ from uav_track.training.presets import QUICK_STEPS
 
 DEMO_STEPS = QUICK_STEPS  # the quick preset's budget
 DEMO_EVALS = 5  # helix evaluations along the run (each costs a flight or two)
-# The demo's yardsticks, by reference name (uav_track.control); the MPC, the strongest, is
-# left to docs/plants.md: its flights would add a minute.
+# The demo's yardsticks, by reference name (uav_track.control). The MPC, the strongest, flies
+# where its extra (uav-track[mpc], CasADi) is installed: about 10 s of solves for both helices.
 REFERENCES = {"pd": "PD+FF reference", "pid": "PID+FF reference",
-              "pid_drag_lag": "PID+FF+drag/lag reference"}
+              "pid_drag_lag": "PID+FF+drag/lag reference", "mpc": "MPC reference"}
+MPC_MISSING = ("the MPC reference (the strongest) is not flown: it needs CasADi, pip install "
+               "-e \".[mpc]\" (docs/quick/results.md measures it)")
+
+
+def demo_references() -> dict[str, str]:
+    """The references this install can fly: all four with CasADi, else the three PIDs."""
+    import importlib.util
+
+    if importlib.util.find_spec("casadi") is None:
+        return {k: v for k, v in REFERENCES.items() if k != "mpc"}
+    return dict(REFERENCES)
 
 LEGEND = """\
 What the demo prints:
@@ -40,7 +51,8 @@ What the demo prints:
   hybrid        what CQAC/CDDPG fly while training: actor + beta x C-Net (beta decays to 0)
   PD+FF, PID+FF classical references (feed-forward of the target's acceleration), the
                 yardsticks; PID+FF+drag/lag also feeds forward the vehicle's nominal
-                drag and lag (the strongest here; the MPC: docs/plants.md)"""
+                drag and lag; MPC: a nonlinear model-predictive controller on the
+                nominal model (the strongest; flown with the extra uav-track[mpc])"""
 
 
 def add_demo_args(p: argparse.ArgumentParser) -> None:
@@ -140,7 +152,9 @@ def _evaluate_all(agent, config, out: Path, name: str) -> dict[str, dict]:
               for kind, policy in pair.flights(spent_hybrid=False)]
     flyers += [(make_reference(name, a_max=env["a_max"], dt=env["dt"], plant=env["plant"],
                                plant_kwargs=env["plant_kwargs"], envelope=env["envelope"]),
-                label) for name, label in REFERENCES.items()]
+                label) for name, label in demo_references().items()]
+    if "mpc" not in demo_references():
+        print(MPC_MISSING)
     logs: dict[str, dict] = {"helix": {}, "accelerating_helix": {}}
     metrics: dict[tuple[str, str], dict] = {}
     for policy, label in flyers:
@@ -228,6 +242,8 @@ def summary(metrics: dict[tuple[str, str], dict], learned: str, agent: Any,
         else:
             parts = []
             for ref in REFERENCES.values():
+                if (ref, traj) not in metrics:
+                    continue
                 theirs = metrics[(ref, traj)]["pos_err_mean"]
                 word = "beats" if err < theirs else "does not beat"
                 parts.append(f"{word} {ref.split()[0]} ({theirs:.4f} m)")
