@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     settings = {"plant": args.plant, "steps": args.steps, "seeds": args.seeds,
                 "period": args.period, "probe_size": results[0]["probe_size"],
                 "wall_s": wall, "workers": min(args.workers, len(jobs)),
-                "cpu_s": sum(r["wall_s"] for r in results),
+                "cpu_s": sum(r["wall_s"] for r in results), "runs": len(results),
+                "trained": sum(not r.get("cached") for r in results),
                 "command": COMMAND + (" --quick" if args.quick else "")}
     fixes = {name: v["qac"] for name, v in runs.items() if name != D.PRESET}
     D.write_page(args.doc, base, settings, args.figure, fix_section(base, fixes))
@@ -180,7 +181,11 @@ def fix_section(groups: dict, fixes: dict) -> list[str]:
     out += [f"A state-dependent action (act std >= 0.1) at {at_step} steps: "
             f"{', '.join(varied) or 'none'}. Every seed inside the box: "
             f"{', '.join(kept) or 'none'}; fewest seeds lost: {best} "
-            f"({D.outcome(fixes[best], at_step)['left']}/{len(fixes[best])})."]
+            f"({D.outcome(fixes[best], at_step)['left']}/{len(fixes[best])})"
+            + (f"; DDPG at the same step: {D.outcome(groups['ddpg'], at_step)['left']}/"
+               f"{len(groups['ddpg'])} left, error of those inside "
+               f"{D.fmt(D.outcome(groups['ddpg'], at_step)['err'])} m." if "ddpg" in groups
+               else ".")]
     return out
 
 

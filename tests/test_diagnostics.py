@@ -129,3 +129,30 @@ def test_bad_recorder_settings_are_one_clear_error():
         Recorder(0)
     with pytest.raises(ValueError, match="probe_size must be a positive"):
         Recorder(10, probe_size=-1)
+
+
+def test_the_report_writes_a_page_and_figure_from_tiny_runs(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    from uav_track.experiments import diagnostics as D
+
+    spec = importlib.util.spec_from_file_location(
+        "diagnostics_report", Path(__file__).parents[1] / "scripts" / "diagnostics_report.py")
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    groups = {a: [D.cached_run(tmp_path / f"{a}.json", _config(a, 120), 40)]
+              for a in ("qac", "ddpg")}
+    again = D.cached_run(tmp_path / "qac.json", _config("qac", 120), 40)
+    assert again.get("cached") and again["rows"] == groups["qac"][0]["rows"]
+    settings = {"plant": "point_mass", "steps": 120, "seeds": [0], "period": 40,
+                "probe_size": 256, "wall_s": 1.0, "workers": 1, "cpu_s": 1.0, "runs": 2,
+                "trained": 2, "command": "python scripts/diagnostics_report.py"}
+    fig = report.figure(groups, tmp_path / "figures" / "d.png", "tiny")
+    page = D.write_page(tmp_path / "d.md", groups, settings, fig,
+                        report.fix_section(groups, {"window_64": groups["qac"]}))
+    text = page.read_text()
+    assert fig.stat().st_size > 10_000 and "![diagnostics](figures/d.png)" in text
+    assert "## Diagnosis" in text and "dQ/da alignment across the probe" in text
+    assert text.count("| QAC | 1 |") == len(D.table_points(120, 40))  # one row per table
+    assert "| QAC window_64 | qac_window=64 |" in text

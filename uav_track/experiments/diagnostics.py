@@ -241,7 +241,7 @@ def cached_run(path: str | Path, config: TrainConfig, period: int) -> dict[str, 
         agent = json.loads(json.dumps(dataclasses.asdict(config.agent)))  # tuples as lists
         if (old.get("agent") == agent and old["steps"]
                 == config.total_steps and old["period"] == period):
-            return old
+            return {**old, "cached": True}
     res = run_one(config, period)
     write_json(path, res)
     return res
@@ -355,11 +355,12 @@ def write_page(path: str | Path, groups: dict[str, list[dict[str, Any]]],
         f"(n = {len(seeds)} per agent), a record every {settings['period']} env steps on a "
         f"probe of {settings['probe_size']} transitions. QAC and CQAC differ from DDPG's "
         f"AgentConfig in: {', '.join(diffs) or 'nothing'} (their per-algorithm defaults; "
-        "no replay memory and no target networks by definition). Wall time "
-        f"{settings['wall_s']:.0f} s for the runs trained now ({settings['workers']} worker "
-        "processes on a shared 2-core machine; "
-        f"{settings['cpu_s']:.0f} s summed over every run's own wall time, cached runs "
-        "included).", "",
+        "no replay memory and no target networks by definition). The last invocation "
+        f"trained {settings['trained']} of its {settings['runs']} runs in "
+        f"{settings['wall_s']:.0f} s ({settings['workers']} worker processes; the others "
+        f"were cached); the runs' own wall times sum to {settings['cpu_s']:.0f} s, on a "
+        "2-core machine shared with other jobs, so they say more about the load than "
+        "about the agents.", "",
         "## What is measured", "",
         "Every record, on copies of the agent's networks (recording changes no bit of the "
         "run: `tests/test_diagnostics.py`), with the agent's own TD target (target nets for "
@@ -405,6 +406,22 @@ def actor_start(runs: list[dict[str, Any]]) -> int:
     return a["learning_starts"] + a["actor_starts"] * a["train_freq"]
 
 
+def _vanishing(q: list[dict[str, Any]], d: list[dict[str, Any]], cut: int,
+               ds: int) -> list[str]:
+    """Whether the actor's gradient falls with saturation more than the critic's pull."""
+    g0, g1 = _over(q, "actor_grad", 0, cut, np.nanmax), _over(q, "actor_grad", cut)
+    p0, p1 = _over(q, "dq_da", 0, cut, np.nanmax), _over(q, "dq_da", cut)
+    tanh = g0 / g1 > 2 * p0 / p1
+    return [("**At the bound the actor's gradient vanishes.** " if tanh else
+             "**The actor's gradient falls with the critic's pull.** ")
+            + f"||dJ/dtheta|| peaks at {fmt(g0)} before saturation and averages {fmt(g1)} "
+            f"after it ({g0 / g1:.2g} x less), while the critic's pull ||dQ/da|| goes from a "
+            f"peak of {fmt(p0)} to {fmt(p1)} ({p0 / p1:.2g} x less; DDPG "
+            f"{fmt(_over(d, 'dq_da', ds))})"
+            + (": the rest of the loss is tanh' ~ 0 at the bound, which keeps the critic's "
+               "pull from reaching the weights and pins the actor there." if tanh else "."), ""]
+
+
 def diagnosis(groups: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
     """The diagnosis of QAC against DDPG, every figure in it read from the runs."""
     if not {"qac", "ddpg"} <= set(groups):
@@ -421,11 +438,12 @@ def diagnosis(groups: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
     n = len(q)
     calm = max(ratio, qmax) < 10
     out = [
-        ("**The critic does not blow up.** " if calm else "**The critic's scale grows.** ")
+        ("**The critic does not diverge.** " if calm else "**The critic's scale grows.** ")
         + f"Over training QAC's mean TD error is {ratio:.2g} x DDPG's (after DDPG's actor "
         f"starts: {fmt(_over(q, 'td_abs'))} against {fmt(_over(d, 'td_abs', ds))}) and its "
         f"largest mean |Q| {qmax:.2g} x DDPG's"
-        + (": the same order of magnitude, no divergence." if calm else "."), "",
+        + (": fitted worse, but within an order of magnitude; no explosion." if calm
+           else "."), "",
         f"**It gives every state the same action gradient.** dQ/da alignment across the "
         f"probe averages {_over(q, 'dq_da_align'):.3f} for QAC over the run, against "
         f"{_over(d, 'dq_da_align', ds):.3f} for DDPG once its actor learns: QAC's critic, fitted "
@@ -439,16 +457,14 @@ def diagnosis(groups: dict[str, list[dict[str, Any]]], steps: int) -> list[str]:
             f"of the bound, and at the end {fmt(_over(q, 'sat', steps))} of them are, with an "
             f"action std across the probe of {fmt(_over(q, 'act_std', steps))} (DDPG: "
             f"{fmt(_over(d, 'act_std', steps))}) and |mean action| "
-            f"{fmt(_over(q, 'act_mean_abs', steps))}: a near-constant full-scale command, "
-            "whatever the error. Adam scales each step to the learning rate whatever the "
+            f"{fmt(_over(q, 'act_mean_abs', steps))}: "
+            + ("a near-constant full-scale command, whatever the error. "
+               if _over(q, "act_std", steps) < 0.2 * _over(d, "act_std", steps)
+               else "a command that varies far less than DDPG's. ")
+            + "Adam scales each step to the learning rate whatever the "
             "gradient's size, so a gradient of constant sign moves the output layer at full "
             "speed every env step.", "",
-            f"**At the bound the actor's gradient vanishes.** ||dJ/dtheta|| peaks at "
-            f"{fmt(_over(q, 'actor_grad', 0, cut, np.nanmax))} before saturation and averages "
-            f"{fmt(_over(q, 'actor_grad', cut))} after it, while the critic still pulls "
-            f"(mean ||dQ/da|| {fmt(_over(q, 'dq_da', cut))} after, DDPG "
-            f"{fmt(_over(d, 'dq_da', ds))}): tanh' ~ 0 stops the critic's pull from reaching "
-            "the weights, and the actor stays pinned.", ""]
+            *_vanishing(q, d, cut, ds)]
     else:
         out += [f"QAC's outputs never reach half saturation (at the end {fmt(sat[-1])}); its "
                 f"action std across the probe ends at {fmt(_over(q, 'act_std', steps))} "
