@@ -35,7 +35,7 @@ def test_a_failed_flight_is_counted_not_averaged():
 
 
 def test_one_flight_row_holds_its_numbers():
-    env = {"a_max": EnvConfig.a_max, "dt": EnvConfig.dt, "obs_mode": "error"}
+    env = {"a_max": EnvConfig.a_max, "dt": EnvConfig.dt, "obs_mode": "error", "envelope": "box"}
     row = ys.fly_one(("pd", "point_mass", {}, "helix", "helix", 0, env))
     assert row["failure"] is None and row["steps"] == 1201
     assert 0.002 < row["mean"] < 0.006 < row["max"]  # PD+FF on the point mass: 3.6 mm
