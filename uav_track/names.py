@@ -9,16 +9,17 @@ from __future__ import annotations
 ALGORITHMS = ("qac", "ddpg", "cqac", "cddpg")
 COMPENSATED = ("cqac", "cddpg")
 
-# The plant ladder, least to most realistic. "quadrotor" (the default rigid body) is the
-# credible airframe; "quadrotor_ideal" is the ideal rigid body kept for ablations;
-# "quadrotor_mismatch" draws mass, inertia, thrust coefficient and motor lag per episode;
-# "quadrotor_realistic" adds every modelled effect, a mild parameter spread, Dryden gusts
-# and motion-capture sensing (noise, latency).
+# The plant ladder, least to most realistic. "quadrotor_ideal" is the ideal rigid body kept
+# for ablations; "quadrotor" the credible airframe, kept bit for bit so its runs keep their
+# meaning; "quadrotor_mismatch" draws mass, inertia, thrust coefficient and motor lag per
+# episode; "quadrotor_realistic" (the default) adds every modelled effect, a mild parameter
+# spread, Dryden gusts and motion-capture sensing (noise, latency).
 PLANTS = ("point_mass", "quadrotor_ideal", "quadrotor", "quadrotor_mismatch",
           "quadrotor_realistic")
 QUADROTOR_PLANTS = PLANTS[1:]
-# The rung `train` and `demo` fly without --plant: the project's main plant.
-DEFAULT_PLANT = "quadrotor"
+# The rung `train` and `demo` fly without --plant: realistic flight, what a real drone senses
+# and meets.
+DEFAULT_PLANT = "quadrotor_realistic"
 
 TASKS = ("catch", "track")
 # "zero_inside": the paper's reward, 0 inside the success radius, else minus the distance.

@@ -102,11 +102,19 @@ PRESET_TABLE: dict[str, Preset] = {
     # run). Chosen on tuning seeds 0-2 on the quadrotor, actor alone on the paper helix: 90k
     # gave 0.0142, 0.0216, 0.0202 m; 100k 0.0112 (seed 1) and 0.0333 (seed 2), no better; 120k
     # 0.0164 and 0.0134 (seeds 0, 1) but a demo over 4 minutes.
+    # The last 3 actions in the observation: under realistic flight's 20 ms latency the
+    # vehicle's response to commands the agent cannot yet see is in them. On
+    # quadrotor_realistic, tuning seeds 0-2, the paper helix as train's final evaluation
+    # prints it: without, 0.0521, 0.0599, 0.0620 m; with, 0.0175, 0.0194, 0.0222 m. Smoothness
+    # 1.0 on top cut the chatter from about 0.52 to 0.32 m/s^2 per step but flew the helix at
+    # 0.0245-0.0269 m (eval seeds 0-4) and lost 12 of 75 aggressive held-out flights (the
+    # history alone: 1 of 75).
     "quick": Preset(
-        doc="log_reward in 90k steps, the learning rates decayed to a tenth over them",
+        doc="log_reward in 90k steps, the learning rates decayed to a tenth over them, the "
+            "last 3 actions observed",
         measured="docs/quick/results.md (python scripts/quick_report.py): the actor alone "
-                 "on the quadrotor, report seeds 3-7, beside PD+FF and PID+FF",
-        env=_LOG_FAMILY["env"],
+                 "on the default rung, report seeds 3-7, beside every classical reference",
+        env={**_LOG_FAMILY["env"], "action_history": 3},
         agent={**_LOG_FAMILY["agent"], "action_smoothness": 0.3,
                "lr_decay_steps": QUICK_STEPS, "lr_end_factor": 0.1},
         train={**_LOG_FAMILY["train"], "total_steps": QUICK_STEPS},
