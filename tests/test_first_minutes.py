@@ -90,6 +90,14 @@ def test_a_grid_counts_trained_runs_and_references_apart():
     assert ran_text(grid) == "2 runs trained and 0 references flown; 0 were already finished"
 
 
+def test_a_grid_page_counts_trained_runs_and_references_apart():
+    from uav_track.experiments.reports import runs_text
+
+    specs = [SimpleNamespace(trained=t) for t in (True, True, True, False)]
+    assert runs_text(specs) == "3 trained runs and 1 reference (flown, not trained)"
+    assert runs_text(specs[:1]) == "1 trained run"
+
+
 def test_a_missing_tensorboard_is_said_once(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", None)  # import fails
     monkeypatch.setattr(cb, "_TENSORBOARD_MISSING_SAID", False)

@@ -85,6 +85,14 @@ def compare(
                         progress, figures)
 
 
+def runs_text(specs: list[RunSpec]) -> str:
+    """"5 trained runs and 4 references": a reference controller is flown, never trained."""
+    trained = sum(s.trained for s in specs)
+    refs = len(specs) - trained
+    text = f"{trained} trained run{'s' * (trained != 1)}"
+    return text + (f" and {refs} reference{'s' * (refs != 1)} (flown, not trained)" if refs else "")
+
+
 def _compare(out: Path, specs: list[RunSpec], total_steps: int, preset: str, backend: str,
              workers: int | None, ray_address: str | None, progress: bool, figures: bool
              ) -> CompareResult:
@@ -95,8 +103,8 @@ def _compare(out: Path, specs: list[RunSpec], total_steps: int, preset: str, bac
     rows = summarize(grid.records)
     figs = grid_figures(grid.records, out / "figures") if figures else {}
     md = out / "results.md"
-    atomic.write_text(md, f"# Grid results\n\n{len(specs)} runs, {total_steps} steps each, preset "
-                      f"{preset!r}; mean ± 95 % CI over seeds (t-distribution).\n\n"
+    atomic.write_text(md, f"# Grid results\n\n{runs_text(specs)}, {total_steps} steps each, "
+                      f"preset {preset!r}; mean ± 95 % CI over seeds (t-distribution).\n\n"
                       + preset_settings_text(preset) + "\n\n" + results_markdown(rows)
                       + "\n## Cross-plant evaluation\n\n"
                       + cross_plant_markdown(grid.records))
