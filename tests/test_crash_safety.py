@@ -22,6 +22,7 @@ import pytest
 import torch
 from conftest import TINY_AGENT
 
+from uav_track.cli.demo import demo_references
 from uav_track.training import (
     WALL_CLOCK_FIELDS,
     TrainConfig,
@@ -193,8 +194,10 @@ def demo_chain(tmp_path) -> int:
     assert ref.wait() == 0, ref.stderr.read().decode()
     assert_same_run(run_dir, tmp_path / "ref" / "train-cddpg")
     evals = sorted(p.name for p in (tmp_path / "ref").glob("eval-*"))
-    # actor alone, hybrid and three references, on two helices
-    assert len(evals) == 10 and evals == sorted(p.name for p in out.glob("eval-*"))
+    # actor alone, hybrid and every reference this install flies (the MPC with CasADi), on
+    # two helices
+    assert len(evals) == 2 * (2 + len(demo_references()))
+    assert evals == sorted(p.name for p in out.glob("eval-*"))
     assert "eval-pidffdrag-lag-reference-helix" in evals
     for name in evals:
         for f in sorted((tmp_path / "ref" / name).iterdir()):
