@@ -16,6 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from uav_track.experiments import speed as sp
+from uav_track.targets.trajectories import TRAIN_MAX_SPEED
 
 REPO = Path(__file__).resolve().parent.parent
 NAMES = {"pd": "PD+FF", "pid": "PID+FF", "pid_drag_lag": "PID+FF+drag/lag", "mpc": "MPC"}
@@ -89,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         f"paper's 3 m helix flown at each speed for {sp.DURATION:g} s, climbing "
         f"{sp.CLIMB:g} m/s, entered from rest; the errors leave out the first 5 s. A flight "
         "that left the box is counted in its cell, never averaged. The quick preset trains on "
-        "`train_family` (paper-rate targets), so every speed above 1 m/s is new to it.\n\n"
+        f"`train_family`, targets up to {TRAIN_MAX_SPEED:g} m/s, so every faster speed is new "
+        "to it.\n\n"
         "![error vs speed](figures/speed.png)")
     args.docs.mkdir(parents=True, exist_ok=True)
     (args.docs / "speed.md").write_text(sp.markdown(rows, intro))
