@@ -47,7 +47,7 @@ def line(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     from uav_track.agents.pair import PolicyPair
-    from uav_track.control import make_reference
+    from uav_track.control import reference_for_env
     from uav_track.training.loop import load_run
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -71,10 +71,7 @@ def main(argv: list[str] | None = None) -> int:
         rows += fly(f"{ckpt.parent.parent.name} actor alone", lambda a=actor: a, env, args.seeds)
     ref_env = {k: v for k, v in env.items() if k not in ("obs_mode", "action_history")}
     for ref in args.references:
-        def make(ref=ref):
-            return make_reference(ref, a_max=env["a_max"], dt=env["dt"], plant=env["plant"],
-                                  plant_kwargs=env["plant_kwargs"], envelope=env["envelope"])
-        rows += fly(ref, make, ref_env, args.seeds)
+        rows += fly(ref, lambda ref=ref: reference_for_env(ref, env), ref_env, args.seeds)
     for name in dict.fromkeys(r["flyer"] for r in rows):
         for label, _ in targets():
             mine = [r for r in rows if r["flyer"] == name and r["target"] == label]

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 from uav_track import experiments as ex
+from uav_track.control import installed_references
 from uav_track.experiments.learning import REPORT_SEEDS
 from uav_track.names import ALGORITHMS, DEFAULT_PLANT, PLANTS, REFERENCES
 from uav_track.training.presets import PRESET_TABLE, QUICK_STEPS
@@ -26,18 +27,11 @@ from uav_track.training.presets import PRESET_TABLE, QUICK_STEPS
 REPO = Path(__file__).resolve().parent.parent
 
 
-def available_references() -> list[str]:
-    """Every reference this install can fly: the MPC needs the extra uav-track[mpc]."""
-    import importlib.util
-
-    return [r for r in REFERENCES if r != "mpc" or importlib.util.find_spec("casadi")]
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algos", nargs="+", default=["cddpg"], choices=ALGORITHMS)
     p.add_argument("--plants", nargs="+", default=[DEFAULT_PLANT], choices=PLANTS)
-    p.add_argument("--references", nargs="*", default=available_references(),
+    p.add_argument("--references", nargs="*", default=installed_references(),
                    choices=REFERENCES, help="default: all four (the MPC if CasADi is installed)")
     p.add_argument("--seeds", nargs="+", type=int, default=list(REPORT_SEEDS))
     p.add_argument("--workers", type=int, default=None, help="default: one per core")

@@ -30,10 +30,9 @@ def _policy_maker(source: tuple[str, str], env: dict):
 
         actor = PolicyPair.of(load_run(what).agent).actor
         return lambda: actor
-    from uav_track.control import make_reference
+    from uav_track.control import reference_for_env
 
-    return lambda: make_reference(what, a_max=env["a_max"], dt=env["dt"], plant=env["plant"],
-                                  plant_kwargs=env["plant_kwargs"], envelope=env["envelope"])
+    return lambda: reference_for_env(what, env)
 
 
 def _fly_job(job: tuple) -> list[dict]:
@@ -45,17 +44,15 @@ def _fly_job(job: tuple) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from uav_track.control import installed_references
     from uav_track.names import DEFAULT_PLANT
     from uav_track.progress import progress_bar
     from uav_track.training.loop import load_run
 
-    sys.path.insert(0, str(REPO / "scripts"))
-    from quick_report import available_references
-
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=Path, default=REPO / "runs" / "quick" / DEFAULT_PLANT / "cddpg",
                    help="folder of seed<k> run folders (default: the quick report's)")
-    p.add_argument("--references", nargs="*", default=available_references(),
+    p.add_argument("--references", nargs="*", default=installed_references(),
                    choices=list(NAMES))
     p.add_argument("--speeds", nargs="+", type=float, default=list(sp.SPEEDS))
     p.add_argument("--workers", type=int, default=2)

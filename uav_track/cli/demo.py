@@ -34,11 +34,9 @@ MPC_MISSING = ("the MPC reference (the strongest) is not flown: it needs CasADi,
 
 def demo_references() -> dict[str, str]:
     """The references this install can fly: all four with CasADi, else the three PIDs."""
-    import importlib.util
+    from uav_track.control import installed_references
 
-    if importlib.util.find_spec("casadi") is None:
-        return {k: v for k, v in REFERENCES.items() if k != "mpc"}
-    return dict(REFERENCES)
+    return {k: REFERENCES[k] for k in installed_references()}
 
 LEGEND = """\
 What the demo prints:
@@ -142,7 +140,7 @@ def _evaluate_all(agent, config, out: Path, name: str) -> dict[str, dict]:
     """The actor alone, the hybrid (while its C-Net still counts) and the classical
     references, on both helices; prints the tables, returns the logs and metrics."""
     from uav_track.agents.pair import ACTOR_ALONE, PolicyPair
-    from uav_track.control import make_reference
+    from uav_track.control import reference_for_env
     from uav_track.evaluation import evaluate
 
     env = config.env.env_kwargs()
@@ -150,9 +148,8 @@ def _evaluate_all(agent, config, out: Path, name: str) -> dict[str, dict]:
     flyers = [(policy, f"{name} actor alone" if kind == ACTOR_ALONE
                else f"{name} actor + C-Net (beta {pair.beta:.2f})")
               for kind, policy in pair.flights(spent_hybrid=False)]
-    flyers += [(make_reference(name, a_max=env["a_max"], dt=env["dt"], plant=env["plant"],
-                               plant_kwargs=env["plant_kwargs"], envelope=env["envelope"]),
-                label) for name, label in demo_references().items()]
+    flyers += [(reference_for_env(name, env), label)
+               for name, label in demo_references().items()]
     if "mpc" not in demo_references():
         print(MPC_MISSING)
     logs: dict[str, dict] = {"helix": {}, "accelerating_helix": {}}

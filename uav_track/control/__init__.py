@@ -78,6 +78,21 @@ def make_reference(name: str, a_max: float = EnvConfig.a_max, dt: float = EnvCon
     raise ValueError(f"unknown reference {name!r}; choose one of {', '.join(REFERENCES)}")
 
 
+def reference_for_env(name: str, env: dict[str, Any]):
+    """Reference ``name`` built for the flight env ``env`` (:meth:`EnvConfig.env_kwargs`):
+    its a_max, dt, rung, plant_kwargs and actuator envelope."""
+    return make_reference(name, a_max=env["a_max"], dt=env["dt"], plant=env["plant"],
+                          plant_kwargs=env.get("plant_kwargs"), envelope=env["envelope"])
+
+
+def installed_references() -> list[str]:
+    """The references this install can fly: the MPC needs the extra uav-track[mpc] (CasADi)."""
+    import importlib.util
+
+    return [r for r in REFERENCES if r != "mpc" or importlib.util.find_spec("casadi")]
+
+
 __all__ = ["DEFAULT_KD", "DEFAULT_KI", "DEFAULT_KP", "MODEL_BASED", "REFERENCES",
            "DragLagPIDController", "MPCReference", "NominalModel", "PIDReferenceController",
-           "ReferenceController", "make_reference", "nominal_model", "plant_model", "split_obs"]
+           "ReferenceController", "installed_references", "make_reference", "nominal_model",
+           "plant_model", "reference_for_env", "split_obs"]
